@@ -1,0 +1,264 @@
+"""Study runner: plant -> sensors -> estimator on a fixed 1 s grid.
+
+:func:`run_study` takes the notebook parameters (edge units: bar, l/min, s),
+validates them (:class:`StudyConfig`), runs the loop and returns a
+:class:`StudyResult` holding a tidy table of time series (edge units, one
+column per quantity, unit in the column name) and a dict of metrics.
+:func:`save_result` writes ``<id>.results.csv`` and ``<id>.metrics.json``.
+
+Loop order at step ``k`` (``t_k = k dt``), with ``u_k`` the flows held over
+``(t_{k-1}, t_k]``, taken from the profile at ``t_{k-1}`` (zero-order hold):
+
+1. the plant advances to ``t_k`` under ``u_k`` (``reset`` at ``k = 0``);
+2. the sensors sample the true pressures at ``t_k`` and deliver what arrives;
+3. the estimator predicts to ``t_k`` with ``u_k`` and fuses p_out and every
+   BHP sample that arrived (rolled back to its stamp when late).
+"""
+
+import json
+import math
+import os
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from . import units
+from .delayed import FUSION_MODES, DelayedFusion
+from .estimator import AugmentedEKF
+from .friction import FRICTION_MODELS, Q_REF, make_friction
+from .metrics import estimation_metrics
+from .models import SimplifiedModel
+from .params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, MudState, WellParams, check_system
+from .plant import DesignPlant
+from .profiles import PROFILE_NAMES, make_profile
+from .sensors import SensorConfig, Telemetry
+from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
+
+PLANTS = ("design",)
+
+
+@dataclass
+class StudyConfig:
+    """Every parameter of an estimation study, in edge units, validated on construction.
+
+    ``None`` for an initial estimate or truth value means the thesis's table value
+    (initial estimate, tables 6.2/6.3) or our reconstruction (truth,
+    :data:`mpdlib.params.RECONSTRUCTED_TRUTH`).
+    """
+
+    system: str = "agr"
+    plant: str = "design"
+    t_end_s: float = 3000.0
+    dt_s: float = 1.0
+    seed: int = 1
+    # telemetry (thesis 6.4, 7.2)
+    bhp_interval_s: float = 1.0
+    bhp_delay_s: float = 0.0
+    bhp_min_flow_lpm: float = 0.0
+    pout_outages_s: list = field(default_factory=list)
+    bhp_outages_s: list = field(default_factory=list)
+    sigma_pout_bar: float = 0.05
+    sigma_bhp_bar: float = 0.2
+    fusion: str = "rollback"
+    # flows
+    flow_profile: str = "nominal"
+    flow_scale: float = 1.0
+    q_max_lpm: float = 2000.0
+    # estimator
+    friction: str = "linear"
+    pwl_breakpoints_lpm: list = None
+    scaled: bool = True
+    h_est_m: float = None
+    rho_est_kgm3: float = None
+    fa_est: float = None
+    h_std_m: float = 20.0
+    rho_std_kgm3: float = 30.0
+    fric_std_rel: float = 0.5
+    q_h_m: float = 2e-4
+    q_rho_kgm3: float = 1e-3
+    q_fric_bar: float = 1e-3
+    # design plant (truth)
+    h_true_m: float = None
+    rho_true_kgm3: float = None
+    fa_true: float = None
+    plant_sigma_q_lpm: float = 5.0
+    plant_sigma_rho_kgm3: float = 0.0
+
+    def __post_init__(self):
+        check_system(self.system)
+        check_choice("plant", self.plant, PLANTS)
+        check_real("t_end_s", self.t_end_s, lo=0.0, hi=1e6, lo_open=True, unit="s")
+        check_real("dt_s", self.dt_s, lo=0.0, hi=60.0, lo_open=True, unit="s")
+        check_int("seed", self.seed, lo=0)
+        check_real("bhp_min_flow_lpm", self.bhp_min_flow_lpm, lo=0.0, unit="l/min")
+        check_positive("sigma_pout_bar", self.sigma_pout_bar, "bar")
+        check_positive("sigma_bhp_bar", self.sigma_bhp_bar, "bar")
+        check_choice("fusion", self.fusion, FUSION_MODES)
+        check_choice("flow_profile", self.flow_profile, PROFILE_NAMES)
+        check_positive("q_max_lpm", self.q_max_lpm, "l/min")
+        check_choice("friction", self.friction, FRICTION_MODELS)
+        if not isinstance(self.scaled, bool):
+            raise ValueError(f"scaled = {self.scaled!r} must be True or False")
+        for name in ("h_std_m", "rho_std_kgm3", "fric_std_rel", "q_h_m", "q_rho_kgm3", "q_fric_bar"):
+            check_positive(name, getattr(self, name))
+        check_real("plant_sigma_q_lpm", self.plant_sigma_q_lpm, lo=0.0, unit="l/min")
+        check_real("plant_sigma_rho_kgm3", self.plant_sigma_rho_kgm3, lo=0.0, unit="kg/m^3/sqrt(s)")
+        check_real("bhp_delay_s", self.bhp_delay_s, lo=0.0, hi=3600.0, unit="s")
+        check_real("bhp_interval_s", self.bhp_interval_s, lo=0.0, hi=3600.0, lo_open=True, unit="s")
+
+    @classmethod
+    def from_params(cls, **params):
+        """Build from keyword parameters; unknown names are refused."""
+        reject_unknown("study parameter", params, [f.name for f in fields(cls)])
+        return cls(**params)
+
+    # --- pieces --------------------------------------------------------
+    def well(self):
+        """Well constants (table 6.1) with this study's pump limit."""
+        return WellParams.from_edge(q_max_lpm=self.q_max_lpm)
+
+    def initial_estimate(self):
+        """Initial estimate (tables 6.2/6.3 unless overridden)."""
+        d = THESIS_INITIAL_ESTIMATE[self.system]
+        return MudState(h=d.h if self.h_est_m is None else self.h_est_m,
+                        rho_a=d.rho_a if self.rho_est_kgm3 is None else self.rho_est_kgm3,
+                        F_a=d.F_a if self.fa_est is None else self.fa_est)
+
+    def truth(self):
+        """True initial state of the design plant."""
+        d = RECONSTRUCTED_TRUTH[self.system]
+        return MudState(h=d.h if self.h_true_m is None else self.h_true_m,
+                        rho_a=d.rho_a if self.rho_true_kgm3 is None else self.rho_true_kgm3,
+                        F_a=d.F_a if self.fa_true is None else self.fa_true)
+
+    def friction_model(self):
+        """The estimator's friction model."""
+        bp = None if self.pwl_breakpoints_lpm is None else units.lpm_to_m3s(np.asarray(self.pwl_breakpoints_lpm, float))
+        return make_friction(self.friction, bp)
+
+    def sensors(self):
+        """Sensor configuration in SI."""
+        return SensorConfig(
+            sigma_pout=units.bar_to_pa(self.sigma_pout_bar), sigma_bhp=units.bar_to_pa(self.sigma_bhp_bar),
+            pout_interval_s=self.dt_s, bhp_interval_s=self.bhp_interval_s, bhp_delay_s=self.bhp_delay_s,
+            bhp_min_flow=units.lpm_to_m3s(self.bhp_min_flow_lpm),
+            pout_outages=tuple(map(tuple, self.pout_outages_s)), bhp_outages=tuple(map(tuple, self.bhp_outages_s)))
+
+    def estimator(self, model):
+        """The augmented EKF with this study's initial estimate and tuning."""
+        fr = model.friction
+        est = self.initial_estimate().check_against(model.well)
+        theta0 = fr.from_linear(est.F_a)
+        fric_std_bar = self.fric_std_rel * units.pa_to_bar(est.F_a * Q_REF)
+        # friction std/noise are given in bar at Q_REF; convert to each parameter's size
+        x0 = np.r_[est.h, est.rho_a, theta0]
+        P0_std = np.r_[self.h_std_m, self.rho_std_kgm3, fric_std_bar * fr.scale]
+        q_std = np.r_[self.q_h_m, self.q_rho_kgm3, self.q_fric_bar * fr.scale]
+        sc = self.sensors()
+        return AugmentedEKF(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp,
+                            dt=self.dt_s, scaled=self.scaled)
+
+
+@dataclass
+class StudyResult:
+    """A run's tidy table (dict of equal-length arrays, edge units), metrics and parameters."""
+
+    table: dict
+    metrics: dict
+    params: dict
+
+
+def _plant(cfg, well, rng):
+    return DesignPlant(cfg.system, well, cfg.truth(), rng,
+                       sigma_q=units.lpm_to_m3s(cfg.plant_sigma_q_lpm), sigma_rho=cfg.plant_sigma_rho_kgm3)
+
+
+def run_study(**params):
+    """Run one estimation study; see :class:`StudyConfig` for the parameters."""
+    cfg = StudyConfig.from_params(**params)
+    well = cfg.well()
+    profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
+    fr = cfg.friction_model()
+    model = SimplifiedModel(cfg.system, well, fr)
+    ekf = cfg.estimator(model)
+    seq = np.random.SeedSequence(cfg.seed).spawn(2)
+    plant = _plant(cfg, well, np.random.default_rng(seq[0]))
+    tel = Telemetry(cfg.sensors(), cfg.dt_s, np.random.default_rng(seq[1]))
+    horizon = int(math.ceil(cfg.bhp_delay_s / cfg.dt_s)) + 1
+    fusion = DelayedFusion(ekf, horizon, cfg.fusion)
+
+    n = int(round(cfg.t_end_s / cfg.dt_s)) + 1
+    cols = ("t_s q_in_lpm q_out_lpm q_fill_lpm h_true_m h_est_m h_std_m rho_true_kgm3 rho_est_kgm3 "
+            "rho_std_kgm3 fric_true_bar fric_est_bar fqref_true_bar fqref_est_bar fqref_std_bar "
+            "pout_true_bar pout_est_bar pout_meas_bar bhp_true_bar bhp_est_bar bhp_std_bar "
+            "bhp_meas_bar bhp_meas_stamp_s").split()
+    tab = {c: np.full(n, np.nan) for c in cols}
+    thetas = np.full((n, fr.n), np.nan)
+    g_ref = fr.grad(Q_REF)
+    for k in range(n):
+        t = k * cfg.dt_s
+        u = profile.at(max(t - cfg.dt_s, 0.0))
+        out = plant.reset(*u) if k == 0 else plant.step(cfg.dt_s, *u)
+        z_pout, arrivals = tel.sample(k, out["p_out"], out["bhp"], u[0])
+        fusion.step(u, z_pout, arrivals)
+        x, P = ekf.x_phys, ekf.P_phys
+        Hb = model.H_bhp(x, u[0])
+        row = {
+            "t_s": t, "q_in_lpm": units.m3s_to_lpm(u[0]), "q_out_lpm": units.m3s_to_lpm(u[1]),
+            "q_fill_lpm": units.m3s_to_lpm(u[2]),
+            "h_true_m": out["h"], "h_est_m": x[0], "h_std_m": math.sqrt(P[0, 0]),
+            "rho_true_kgm3": out["rho_a"], "rho_est_kgm3": x[1], "rho_std_kgm3": math.sqrt(P[1, 1]),
+            "fric_true_bar": units.pa_to_bar(out.get("friction", np.nan)),
+            "fric_est_bar": units.pa_to_bar(fr.value(u[0], x[2:])),
+            "fqref_true_bar": units.pa_to_bar(out["theta"][0] * Q_REF) if "theta" in out else np.nan,
+            "fqref_est_bar": units.pa_to_bar(fr.value(Q_REF, x[2:])),
+            "fqref_std_bar": units.pa_to_bar(math.sqrt(g_ref @ P[2:, 2:] @ g_ref)),
+            "pout_true_bar": units.pa_to_bar(out["p_out"]), "pout_est_bar": units.pa_to_bar(model.p_out(x)),
+            "bhp_true_bar": units.pa_to_bar(out["bhp"]), "bhp_est_bar": units.pa_to_bar(model.bhp(x, u[0])),
+            "bhp_std_bar": units.pa_to_bar(math.sqrt(Hb @ P @ Hb)),
+        }
+        if z_pout is not None:
+            row["pout_meas_bar"] = units.pa_to_bar(z_pout)
+        if arrivals:
+            stamp, z = arrivals[-1]
+            row["bhp_meas_bar"], row["bhp_meas_stamp_s"] = units.pa_to_bar(z), stamp * cfg.dt_s
+        for c, v in row.items():
+            tab[c][k] = v
+        thetas[k] = x[2:]
+    for i, name in enumerate(fr.names):
+        tab[f"theta_{name}_est"] = thetas[:, i]
+    metrics = estimation_metrics(tab)
+    metrics["n_rollbacks"] = fusion.rollbacks
+    metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
+    return StudyResult(tab, metrics, asdict(cfg))
+
+
+def _jsonable(v):
+    if isinstance(v, (np.floating, float)):
+        return None if not math.isfinite(float(v)) else float(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, dict):
+        return {k: _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [_jsonable(x) for x in v]
+    return v
+
+
+def save_result(result, out_dir, chapter_id, extra_metrics=None):
+    """Write ``<chapter_id>.results.csv`` and ``<chapter_id>.metrics.json`` into ``out_dir``.
+
+    Returns the two paths. ``extra_metrics`` (a dict) is merged into the JSON.
+    """
+    os.makedirs(out_dir, exist_ok=True)
+    csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
+    json_path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
+    cols = list(result.table)
+    data = np.column_stack([result.table[c] for c in cols])
+    np.savetxt(csv_path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+    doc = {"chapter": chapter_id, "metrics": result.metrics, "parameters": result.params}
+    if extra_metrics:
+        doc["metrics"] = {**doc["metrics"], **extra_metrics}
+    with open(json_path, "w") as f:
+        json.dump(_jsonable(doc), f, indent=2, sort_keys=True)
+    return csv_path, json_path
