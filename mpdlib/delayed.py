@@ -85,9 +85,9 @@ class DelayedFusion:
             elif self.mode == "fresh":
                 rec.meas.append(("bhp", float(z), u[0]))
             elif self.mode == "rollback":
-                if age > self.horizon:
+                if age > min(self.horizon, self.k):
                     raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {self.horizon} "
-                                     f"(allowed age 0..{self.horizon})")
+                                     f"(allowed age 0..{min(self.horizon, self.k)}), stamp step {stamp}")
                 late.append((age, float(z)))
         ekf.update_many(rec.meas)
         if late:

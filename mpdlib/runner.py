@@ -89,7 +89,7 @@ class StudyConfig:
         check_choice("plant", self.plant, PLANTS)
         check_real("t_end_s", self.t_end_s, lo=0.0, hi=1e6, lo_open=True, unit="s")
         check_real("dt_s", self.dt_s, lo=0.0, hi=60.0, lo_open=True, unit="s")
-        check_int("seed", self.seed, lo=0)
+        self.seed = check_int("seed", self.seed, lo=0)
         check_real("bhp_min_flow_lpm", self.bhp_min_flow_lpm, lo=0.0, unit="l/min")
         check_positive("sigma_pout_bar", self.sigma_pout_bar, "bar")
         check_positive("sigma_bhp_bar", self.sigma_bhp_bar, "bar")

@@ -1,0 +1,253 @@
+"""The book pipeline: tools/run_chapter.py, tools/studies.py and the HTML build.
+
+``test_book_builds_offline`` (marker ``book``) executes every chapter of the
+studies file as a short smoke run in a temporary copy of the book and builds the
+HTML with warnings as errors; the other tests are fast and use throwaway
+notebooks.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+RUN_CHAPTER = REPO / "tools" / "run_chapter.py"
+STUDIES_TOOL = REPO / "tools" / "studies.py"
+STUDIES = REPO / "notebooks" / "studies.yml"
+JUPYTER_BOOK = Path(sys.executable).parent / "jupyter-book"
+SMOKE = "t_end_s=300"
+
+sys.path.insert(0, str(REPO / "tools"))
+import studies as S  # noqa: E402
+
+
+def run(cmd, timeout=600, **kw):
+    return subprocess.run([str(c) for c in cmd], capture_output=True, text=True,
+                          timeout=timeout, **kw)
+
+
+def run_chapter(cid, tmp_path, *extra, studies=STUDIES, notebooks=None):
+    cmd = [sys.executable, RUN_CHAPTER, cid, "--studies", studies,
+           "--book-dir", tmp_path / "book", "--build-dir", tmp_path / "build"]
+    if notebooks:
+        cmd += ["--notebooks-dir", notebooks]
+    return run(cmd + list(extra))
+
+
+def write_notebook(path: Path, body: str, params: str = 'chapter_id = "x"\nout_dir = "."\nn = 1\nlabel = "a"\nscale = 1.0\n'):
+    path.write_text(textwrap.dedent("""\
+        ---
+        jupytext:
+          text_representation:
+            extension: .md
+            format_name: myst
+        kernelspec:
+          display_name: Python 3
+          language: python
+          name: python3
+        ---
+
+        # Throwaway
+
+        ```{code-cell} ipython3
+        :tags: [parameters]
+
+        """) + params + "```\n\n```{code-cell} ipython3\n" + textwrap.dedent(body) + "```\n")
+
+
+def write_studies(path: Path, chapters: dict):
+    path.write_text(yaml.safe_dump({"chapters": chapters}, sort_keys=False))
+
+
+# --------------------------------------------------------------------------- fast
+def test_parse_value_like_papermill():
+    assert S.parse_assignments(["a=3", "b=2.5", "c=True", "d=false", "e=None",
+                                "f=agr", 'g="12"', "h=1e3"]) == {
+        "a": 3, "b": 2.5, "c": True, "d": False, "e": None, "f": "agr",
+        "g": "12", "h": 1000.0}
+    with pytest.raises(S.StudiesError):
+        S.parse_assignments(["novalue"])
+
+
+def test_unknown_parameter_is_refused(tmp_path):
+    r = run_chapter("nominal-agr", tmp_path, "--params", "seed=2 bogus_name=1")
+    assert r.returncode != 0
+    assert "bogus_name" in r.stderr
+    assert "t_end_s" in r.stderr  # the allowed names are listed
+    assert not (tmp_path / "book" / "nominal-agr.ipynb").exists()
+
+
+def test_reserved_parameter_is_refused(tmp_path):
+    r = run_chapter("nominal-agr", tmp_path, "--params", "out_dir=/tmp")
+    assert r.returncode != 0 and "out_dir" in r.stderr
+
+
+def test_unknown_parameter_in_studies_entry_unpublishes(tmp_path):
+    nbdir = tmp_path / "nb"
+    nbdir.mkdir()
+    write_notebook(nbdir / "t.md", "print(n)\n")
+    studies = nbdir / "studies.yml"
+    write_studies(studies, {"typo": {"title": "T", "notebook": "t.md",
+                                     "parameters": {"nn": 2}}})
+    book = tmp_path / "book"
+    book.mkdir()
+    (book / "typo.ipynb").write_text("{}")
+    r = run_chapter("typo", tmp_path, studies=studies)
+    assert r.returncode != 0 and "'nn'" in r.stderr
+    assert not (book / "typo.ipynb").exists()
+
+
+def test_kernel_is_this_venv_and_parameters_are_injected(tmp_path):
+    nbdir = tmp_path / "nb"
+    nbdir.mkdir()
+    write_notebook(nbdir / "t.md", """\
+        import json, os, sys
+        with open(os.path.join(out_dir, chapter_id + ".metrics.json"), "w") as f:
+            json.dump({"prefix": sys.prefix, "executable": sys.executable, "cwd": os.getcwd(),
+                       "n": n, "label": label, "scale": scale, "out_dir": out_dir}, f)
+        """)
+    studies = nbdir / "studies.yml"
+    write_studies(studies, {"probe": {"title": "Probe", "notebook": "t.md",
+                                      "parameters": {"label": "b", "scale": 2.5}}})
+    r = run_chapter("probe", tmp_path, "--params", "n=7", studies=studies)
+    assert r.returncode == 0, r.stderr
+    book = tmp_path / "book"
+    got = json.loads((book / "probe.metrics.json").read_text())
+    assert got["prefix"] == sys.prefix, "the python3 kernel is not this environment's python"
+    assert got["n"] == 7 and got["label"] == "b" and got["scale"] == 2.5
+    assert got["out_dir"] == str(book.resolve())
+    assert got["cwd"] == str(nbdir.resolve())
+    nb = json.loads((book / "probe.ipynb").read_text())
+    assert "".join(nb["cells"][0]["source"]).startswith("# Probe")  # studies title is the page title
+    assert (tmp_path / "build" / "times" / "probe.json").is_file()
+    assert not list(book.glob(".*.tmp.ipynb"))
+    # an override run is dated 1970 so the next `make book` re-runs the entry
+    assert (book / "probe.ipynb").stat().st_mtime == 0
+
+
+def test_failing_notebook_exits_nonzero_and_unpublishes(tmp_path):
+    nbdir = tmp_path / "nb"
+    nbdir.mkdir()
+    write_notebook(nbdir / "bad.md", """\
+        def inner():
+            raise ValueError("deliberate-failure-marker")
+        inner()
+        """)
+    studies = nbdir / "studies.yml"
+    write_studies(studies, {"bad": {"title": "Bad", "notebook": "bad.md", "parameters": {}}})
+    book = tmp_path / "book"
+    stale = [book / "bad.ipynb", book / "bad.results.csv", book / "bad.metrics.json",
+             book / "_build" / "html" / "bad.html"]
+    for p in stale:  # a previous successful run
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text("stale")
+    r = run_chapter("bad", tmp_path, studies=studies)
+    assert r.returncode != 0
+    assert "ValueError" in r.stderr and "deliberate-failure-marker" in r.stderr
+    assert "inner()" in r.stderr  # the notebook's traceback, not just the message
+    for p in stale:
+        assert not p.exists(), f"{p} left behind"
+    assert not list(book.glob(".*.tmp.ipynb"))
+
+
+def test_generate_rewrites_only_changed_entry(tmp_path):
+    nbdir = tmp_path / "nb"
+    nbdir.mkdir()
+    write_notebook(nbdir / "t.md", "print(n)\n")
+    studies = nbdir / "studies.yml"
+    chapters = {c: {"title": c.upper(), "notebook": "t.md", "parameters": {"n": i}}
+                for i, c in enumerate(["one", "two", "three"])}
+    write_studies(studies, chapters)
+    gen = [sys.executable, STUDIES_TOOL, "generate", "--studies", studies,
+           "--book-dir", tmp_path / "book", "--build-dir", tmp_path / "build"]
+    assert run(gen).returncode == 0
+    stamps = {c: tmp_path / "build" / "entries" / f"{c}.json" for c in chapters}
+    before = {c: p.stat().st_mtime_ns for c, p in stamps.items()}
+    chapters["two"]["parameters"]["n"] = 20
+    write_studies(studies, chapters)
+    r = run(gen)
+    assert r.returncode == 0, r.stderr
+    after = {c: p.stat().st_mtime_ns for c, p in stamps.items()}
+    assert [c for c in chapters if before[c] != after[c]] == ["two"]
+    toc = yaml.safe_load((tmp_path / "book" / "_toc.yml").read_text())
+    assert toc["root"] == "index"
+    assert [e["file"] for e in toc["chapters"]] == ["intro", "one", "two", "three"]
+    mk = (tmp_path / "build" / "chapters.mk").read_text()
+    assert "CHAPTERS := one two three" in mk
+    # a chapter removed from the studies file loses its published files
+    (tmp_path / "book" / "three.ipynb").write_text("{}")
+    del chapters["three"]
+    write_studies(studies, chapters)
+    assert run(gen).returncode == 0
+    assert not (tmp_path / "book" / "three.ipynb").exists()
+    assert not stamps["three"].exists()
+
+
+# --------------------------------------------------------------------------- slow
+REMOTE = re.compile(r"^\s*['\"]?\s*(https?:)?//", re.I)
+HTML_REFS = re.compile(
+    r"<(?:script|img|link|iframe|source|audio|video|embed)\b[^>]*?\s(?:src|href|srcset)\s*=\s*"
+    r"(\"[^\"]*\"|'[^']*'|[^\s>]+)", re.I | re.S)
+CSS_REFS = re.compile(r"""@import\s+(?:url\()?\s*(['"]?[^'");\s]+)|url\(\s*(['"]?[^'")]+)""", re.I)
+
+
+def remote_references(html_dir: Path) -> list[str]:
+    bad = []
+    for path in html_dir.rglob("*"):
+        if path.suffix not in (".html", ".css") or not path.is_file():
+            continue
+        text = path.read_text(encoding="utf-8", errors="replace")
+        refs = [m.group(1).strip("'\"") for m in HTML_REFS.finditer(text)] if path.suffix == ".html" else []
+        # inline <style> in HTML and all of CSS
+        for m in CSS_REFS.finditer(text if path.suffix == ".css" else
+                                   " ".join(re.findall(r"<style[^>]*>(.*?)</style>", text, re.S))):
+            refs.append((m.group(1) or m.group(2)).strip())
+        for ref in refs:
+            if REMOTE.match(ref):
+                bad.append(f"{path.relative_to(html_dir)}: {ref}")
+    return bad
+
+
+@pytest.mark.book
+def test_book_builds_offline(tmp_path):
+    book = tmp_path / "book"
+    shutil.copytree(REPO / "book", book, ignore=shutil.ignore_patterns(
+        "_build", "*.ipynb", "*.results.csv", "*.metrics.json", "_toc.yml", ".*"))
+    build = tmp_path / "build"
+    r = run([sys.executable, STUDIES_TOOL, "generate", "--studies", STUDIES,
+             "--book-dir", book, "--build-dir", build])
+    assert r.returncode == 0, r.stderr
+    chapters = S.load_studies(STUDIES)
+
+    def execute(cid):
+        return cid, run_chapter(cid, tmp_path, "--params", SMOKE)
+
+    with ThreadPoolExecutor(max_workers=max(2, min(4, os.cpu_count() or 2))) as pool:
+        for cid, r in pool.map(execute, chapters):
+            assert r.returncode == 0, f"chapter {cid} failed:\n{r.stdout}\n{r.stderr}"
+
+    r = run([JUPYTER_BOOK, "build", book, "--all", "-W", "-n", "--keep-going"])
+    assert r.returncode == 0, f"HTML build failed:\n{r.stdout[-5000:]}\n{r.stderr[-5000:]}"
+
+    html = book / "_build" / "html"
+    for page in ["index", "intro", *chapters]:
+        assert (html / f"{page}.html").is_file(), f"{page}.html missing"
+
+    assert remote_references(html) == []
+
+    mathjax = html / "_static" / "mathjax" / "tex-chtml.js"
+    assert mathjax.is_file(), "MathJax is not bundled in _static"
+    pages_with_math = [p.name for p in html.glob("*.html")
+                       if re.search(r'<script[^>]+src="_static/mathjax/tex-chtml\.js', p.read_text())]
+    assert pages_with_math, "no page loads the local MathJax"

@@ -1,0 +1,320 @@
+#!/usr/bin/env python3
+"""Execute one chapter of the book.
+
+    python tools/run_chapter.py <chapter-id> [--params "name=value name2=value2"]
+
+Reads the studies file, converts ``notebooks/<notebook>`` (jupytext MyST
+markdown) to a notebook in memory, and runs it with papermill on the
+``python3`` kernel with these parameters, later ones winning:
+
+1. the defaults in the notebook's ``parameters`` cell,
+2. the chapter's ``parameters:`` in the studies file,
+3. ``--params`` overrides,
+4. ``chapter_id=<id>`` and ``out_dir=<absolute path of the book dir>``.
+
+Parameter names from 2 and 3 must exist in the notebook's ``parameters`` cell;
+an unknown name is refused before anything runs.
+
+The executed notebook goes to ``<book-dir>/<id>.ipynb`` (written to a temporary
+file first, moved into place on success).  On failure the notebook's traceback
+is printed, the chapter's outputs (``<id>.ipynb``, ``<id>.results.csv``,
+``<id>.metrics.json`` and the built page ``_build/html/<id>.html``) are deleted
+so that no stale page is published, and the exit status is 1.
+
+A run with ``--params`` overrides leaves the executed notebook dated 1970, so the
+next ``make book`` re-executes it from the studies entry alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import json
+import os
+import re
+import shlex
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import studies as S  # noqa: E402
+
+KERNEL = "python3"
+ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")
+
+
+def notebook_parameters(nb) -> dict:
+    """{name: default source} for the names assigned in the ``parameters`` cell.
+
+    The first code cell tagged ``parameters`` is parsed with :mod:`ast`, which
+    (unlike papermill's line-based inspection, which skips any line holding a
+    second ``=``, e.g. in a comment) sees every top-level assignment.
+    """
+    import ast
+
+    cell = next((c for c in nb.cells if c.cell_type == "code"
+                 and "parameters" in c.get("metadata", {}).get("tags", [])), None)
+    if cell is None:
+        return {}
+    source = cell.source
+    try:  # turn IPython magics into plain Python first
+        from IPython.core.inputtransformer2 import TransformerManager
+
+        source = TransformerManager().transform_cell(source)
+    except Exception:  # noqa: BLE001
+        pass
+    try:
+        tree = ast.parse(source)
+    except SyntaxError as exc:
+        raise S.StudiesError(f"cannot parse the notebook's parameters cell: {exc}") from None
+    names: dict = {}
+
+    def add(target, value):
+        if isinstance(target, ast.Name):
+            names[target.id] = ast.get_source_segment(source, value) if value else None
+        elif isinstance(target, (ast.Tuple, ast.List)):
+            for elt in target.elts:
+                add(elt, None)
+
+    for node in tree.body:
+        if isinstance(node, ast.Assign):
+            for t in node.targets:
+                add(t, node.value)
+        elif isinstance(node, ast.AnnAssign):
+            add(node.target, node.value)
+    return names
+
+
+def retitle(nb, title: str) -> None:
+    """Make the studies-file title the page title.
+
+    Only when the first markdown cell starts with a level-1 heading; that line
+    is replaced, nothing else in the notebook is touched.
+    """
+    first = next((c for c in nb.cells if c.cell_type == "markdown"), None)
+    if first is None:
+        return
+    lines = first.source.split("\n")
+    if lines and re.match(r"^# \S", lines[0]):
+        lines[0] = f"# {title}"
+        first.source = "\n".join(lines)
+
+
+def namespace_labels(nb, cid: str) -> list[str]:
+    """Prefix every label the notebook defines with ``<chapter id>-``.
+
+    One notebook serves several chapters, but Sphinx labels are global to the
+    book: two pages defining ``fig-flows`` is a "duplicate label" warning (an
+    error here) and a reference could land on the other chapter's figure.  So
+    ``fig-flows`` becomes ``nominal-agr-fig-flows`` in the executed notebook,
+    in the definition and in every reference from a markdown cell:
+
+    * definitions: cell metadata ``mystnb: figure: name:``, ``(label)=`` lines,
+      ``:name:``/``:label:`` directive options, ``$$ ... $$ (label)``;
+    * references: ``{numref}``, ``{ref}`` and ``{eq}`` roles (also ``text <label>``),
+      ``[text](#label)`` links.
+    """
+    labels: set[str] = set()
+    for cell in nb.cells:
+        fig = cell.get("metadata", {}).get("mystnb", {}).get("figure", {})
+        if isinstance(fig, dict) and fig.get("name"):
+            labels.add(str(fig["name"]))
+        if cell.cell_type == "markdown":
+            labels.update(re.findall(r"^\(([^()\s]+)\)=\s*$", cell.source, re.M))
+            labels.update(re.findall(r"^\s*:(?:name|label):\s*(\S+)\s*$", cell.source, re.M))
+            labels.update(re.findall(r"\$\$\s*\(([^()\s]+)\)", cell.source))
+    if not labels:
+        return []
+    new = lambda lab: f"{cid}-{lab}" if lab in labels else lab  # noqa: E731
+
+    def role(m):
+        body = m.group(2)
+        inner = re.match(r"^(.*<)([^<>]+)(>)$", body, re.S)
+        body = (inner.group(1) + new(inner.group(2)) + inner.group(3)) if inner else new(body)
+        return f"{{{m.group(1)}}}`{body}`"
+
+    for cell in nb.cells:
+        fig = cell.get("metadata", {}).get("mystnb", {}).get("figure", {})
+        if isinstance(fig, dict) and fig.get("name"):
+            fig["name"] = new(str(fig["name"]))
+        if cell.cell_type != "markdown":
+            continue
+        src = cell.source
+        src = re.sub(r"^\(([^()\s]+)\)=(\s*)$", lambda m: f"({new(m.group(1))})={m.group(2)}", src, flags=re.M)
+        src = re.sub(r"^(\s*:(?:name|label):\s*)(\S+)(\s*)$",
+                     lambda m: m.group(1) + new(m.group(2)) + m.group(3), src, flags=re.M)
+        src = re.sub(r"(\$\$\s*)\(([^()\s]+)\)", lambda m: f"{m.group(1)}({new(m.group(2))})", src)
+        src = re.sub(r"\{(numref|ref|eq)\}`([^`]+)`", role, src)
+        src = re.sub(r"\]\(#([^()\s]+)\)", lambda m: f"](#{new(m.group(1))})", src)
+        cell.source = src
+    return sorted(labels)
+
+
+RESERVED = ("chapter_id", "out_dir")  # always set by this script
+
+
+def check_names(requested: dict, allowed: dict, origin: str, cid: str) -> None:
+    reserved = [name for name in requested if name in RESERVED]
+    if reserved:
+        raise S.StudiesError(
+            f"chapter {cid!r}: {', '.join(reserved)} ({origin}) is set by "
+            "tools/run_chapter.py and cannot be overridden"
+        )
+    unknown = [name for name in requested if name not in allowed]
+    if unknown:
+        names = ", ".join(repr(n) for n in unknown)
+        raise S.StudiesError(
+            f"chapter {cid!r}: unknown parameter {names} ({origin}); the notebook's "
+            f"'parameters' cell defines: {', '.join(allowed) or '(nothing)'}"
+        )
+
+
+def hide_injected_cell(path: Path) -> None:
+    """Tag papermill's injected-parameters cell ``remove-cell``: the page shows its own box."""
+    import nbformat
+
+    nb = nbformat.read(str(path), as_version=4)
+    for cell in nb.cells:
+        tags = cell.get("metadata", {}).get("tags", [])
+        if "injected-parameters" in tags and "remove-cell" not in tags:
+            tags.append("remove-cell")
+    nbformat.write(nb, str(path))
+
+
+def remove_outputs(cid: str, book_dir: Path) -> None:
+    for p in S.chapter_outputs(cid, book_dir):
+        if p.exists():
+            p.unlink()
+            print(f"run_chapter: removed {p}", file=sys.stderr)
+
+
+def print_failure(cid: str, exc: BaseException) -> None:
+    bar = "=" * 78
+    print(f"\n{bar}\nchapter '{cid}' FAILED", file=sys.stderr)
+    tb = getattr(exc, "traceback", None)  # papermill.PapermillExecutionError
+    if tb:
+        cell = getattr(exc, "exec_count", None)
+        print(f"notebook traceback (cell [{cell}]):\n", file=sys.stderr)
+        print(ANSI.sub("", "\n".join(tb)), file=sys.stderr)
+    else:
+        import traceback
+
+        traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
+    print(bar, file=sys.stderr)
+
+
+def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
+        book_dir: Path, build_dir: Path, log_output: bool = False,
+        check_only: bool = False) -> int:
+    import jupytext
+    import papermill
+
+    chapters = S.load_studies(studies)
+    if cid not in chapters:
+        raise S.StudiesError(
+            f"no chapter {cid!r} in {studies}; chapters: {', '.join(chapters)}"
+        )
+    entry = chapters[cid]
+    source = notebooks_dir / entry["notebook"]
+    if not source.is_file():
+        raise S.StudiesError(f"chapter {cid!r}: notebook not found: {source}")
+
+    nb = jupytext.read(source)
+    # the executed notebook must name the kernel we run it with
+    nb.metadata["kernelspec"] = {"name": KERNEL, "display_name": "Python 3",
+                                 "language": "python"}
+    allowed = notebook_parameters(nb)
+    # a command-line typo leaves the published chapter alone ...
+    check_names(overrides, allowed, "command line", cid)
+    try:
+        check_names(entry["parameters"], allowed, f"studies file {studies.name}", cid)
+    except S.StudiesError:
+        # ... but a chapter whose studies entry cannot run is not published
+        remove_outputs(cid, book_dir)
+        raise
+    if check_only:
+        return 0
+
+    book_dir.mkdir(parents=True, exist_ok=True)
+    params = dict(entry["parameters"])
+    params.update(overrides)
+    params["chapter_id"] = cid
+    params["out_dir"] = str(book_dir)
+    retitle(nb, entry["title"])
+    namespace_labels(nb, cid)
+
+    target = book_dir / f"{cid}.ipynb"
+    tmp = book_dir / f".{cid}.{os.getpid()}.tmp.ipynb"
+    shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir",))
+    print(f"run_chapter: {cid}: {source.name} [{shown}]", flush=True)
+
+    t0 = time.perf_counter()
+    try:
+        papermill.execute_notebook(
+            nb, str(tmp), parameters=params, kernel_name=KERNEL,
+            cwd=str(source.parent), progress_bar=False, log_output=log_output,
+        )
+    except BaseException as exc:  # noqa: BLE001 (includes KeyboardInterrupt)
+        seconds = time.perf_counter() - t0
+        tmp.unlink(missing_ok=True)
+        print_failure(cid, exc)
+        remove_outputs(cid, book_dir)
+        (build_dir / "times" / f"{cid}.json").unlink(missing_ok=True)
+        print(f"run_chapter: {cid}: failed after {seconds:.1f} s", file=sys.stderr)
+        return 1
+    seconds = time.perf_counter() - t0
+    hide_injected_cell(tmp)
+    os.replace(tmp, target)
+    if overrides:
+        # not the studies-file result: make must re-run it on the next `make book`
+        os.utime(target, (0, 0))
+
+    times = build_dir / "times"
+    times.mkdir(parents=True, exist_ok=True)
+    S.write_if_different(times / f"{cid}.json", json.dumps({
+        "chapter": cid,
+        "seconds": round(seconds, 2),
+        "finished": _dt.datetime.now().strftime("%Y-%m-%d %H:%M:%S"),
+        "overrides": {k: str(v) for k, v in overrides.items()},
+    }, indent=1) + "\n")
+    print(f"run_chapter: {cid}: executed in {seconds:.1f} s -> {target}", flush=True)
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        description="Execute one chapter of the book with papermill.",
+        epilog="Values are parsed like papermill -p: True/False/None, int, float, else str.",
+    )
+    ap.add_argument("chapter", help="chapter id in the studies file")
+    ap.add_argument("--params", "-P", default="",
+                    help='overrides, e.g. "seed=3 t_end_s=300" (shell-quoted)')
+    ap.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
+                    metavar=("NAME", "VALUE"), help="one override (repeatable)")
+    ap.add_argument("--studies", type=Path, default=S.DEFAULT_STUDIES)
+    ap.add_argument("--notebooks-dir", type=Path, default=None,
+                    help="default: the studies file's directory")
+    ap.add_argument("--book-dir", type=Path, default=S.DEFAULT_BOOK)
+    ap.add_argument("--build-dir", type=Path, default=S.DEFAULT_BUILD)
+    ap.add_argument("--log-output", action="store_true",
+                    help="stream the notebook's output while it runs")
+    ap.add_argument("--check", action="store_true",
+                    help="only check the chapter id and parameter names, run nothing")
+    args = ap.parse_args(argv)
+
+    studies = args.studies.resolve()
+    try:
+        overrides = S.parse_assignments(shlex.split(args.params))
+        overrides.update(S.parse_assignments([f"{n}={v}" for n, v in args.parameter]))
+        return run(args.chapter, overrides, studies,
+                   (args.notebooks_dir or studies.parent).resolve(),
+                   args.book_dir.resolve(), args.build_dir.resolve(), args.log_output,
+                   check_only=args.check)
+    except S.StudiesError as exc:
+        print(f"run_chapter: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

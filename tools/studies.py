@@ -1,0 +1,308 @@
+#!/usr/bin/env python3
+"""The studies file and everything generated from it.
+
+``notebooks/studies.yml`` maps a chapter id to a notebook and its parameter
+overrides.  This module reads it and, as a command-line tool, generates the
+build-system files that follow from it:
+
+``generate``
+    * ``build/entries/<id>.json``: one canonical stamp per chapter entry,
+      written only when the entry's content changed (so editing one entry
+      re-executes only that chapter);
+    * ``build/mpdlib.files``: the list of files under ``mpdlib/``, written only
+      when it changed (so adding or deleting a library file re-executes too);
+    * ``build/chapters.mk``: the make fragment with one rule per chapter;
+    * ``book/_toc.yml``: index, intro, then the chapters in file order;
+    * removes the executed notebook, results, page and stamps of chapters that
+      are no longer in the studies file (no stale page is ever published).
+
+``report``
+    prints the per-chapter execution times and the path of the HTML index.
+
+Every path can be redirected (``--studies``, ``--book-dir``, ``--build-dir``)
+so tests can work in temporary directories.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+DEFAULT_STUDIES = REPO / "notebooks" / "studies.yml"
+DEFAULT_BOOK = REPO / "book"
+DEFAULT_BUILD = REPO / "build"
+
+# Pages that are not chapters; they precede the chapters in the table of contents.
+STATIC_PAGES = ("index", "intro")
+
+CHAPTER_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
+
+
+class StudiesError(Exception):
+    """A problem with the studies file (printed without a traceback)."""
+
+
+# ---------------------------------------------------------------------------
+# reading
+# ---------------------------------------------------------------------------
+def load_studies(path: Path) -> dict[str, dict]:
+    """Return {chapter id: entry} in file order, validated."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise StudiesError(f"studies file not found: {path}") from None
+    except yaml.YAMLError as exc:
+        raise StudiesError(f"{path}: not valid YAML:\n{exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("chapters"), dict):
+        raise StudiesError(f"{path}: expected a top-level 'chapters:' mapping")
+    chapters: dict[str, dict] = {}
+    for cid, entry in data["chapters"].items():
+        cid = str(cid)
+        if not CHAPTER_ID.match(cid):
+            raise StudiesError(
+                f"{path}: chapter id {cid!r} must be letters, digits, '-' or '_'"
+            )
+        if cid in STATIC_PAGES:
+            raise StudiesError(f"{path}: chapter id {cid!r} clashes with a static page")
+        if not isinstance(entry, dict):
+            raise StudiesError(f"{path}: chapter {cid!r}: entry must be a mapping")
+        unknown = set(entry) - {"title", "notebook", "parameters"}
+        if unknown:
+            raise StudiesError(
+                f"{path}: chapter {cid!r}: unknown key(s) {sorted(unknown)}; "
+                "allowed: title, notebook, parameters"
+            )
+        if not entry.get("notebook"):
+            raise StudiesError(f"{path}: chapter {cid!r}: 'notebook:' is required")
+        params = entry.get("parameters") or {}
+        if not isinstance(params, dict):
+            raise StudiesError(f"{path}: chapter {cid!r}: 'parameters:' must be a mapping")
+        chapters[cid] = {
+            "title": str(entry.get("title") or cid),
+            "notebook": str(entry["notebook"]),
+            "parameters": {str(k): v for k, v in params.items()},
+        }
+    if not chapters:
+        raise StudiesError(f"{path}: no chapters")
+    return chapters
+
+
+def entry_text(entry: dict) -> str:
+    """Canonical text of one entry; the stamp changes only when this does."""
+    return json.dumps(entry, sort_keys=True, indent=1, default=str) + "\n"
+
+
+def write_if_different(path: Path, text: str) -> bool:
+    """Write ``text`` to ``path`` unless it already holds exactly that.
+
+    Returns True when the file was (re)written.  Written atomically, so a
+    concurrent reader never sees half a file.
+    """
+    path = Path(path)
+    try:
+        if path.read_text(encoding="utf-8") == text:
+            return False
+    except FileNotFoundError:
+        pass
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    return True
+
+
+# ---------------------------------------------------------------------------
+# parameter values
+# ---------------------------------------------------------------------------
+def parse_value(text: str):
+    """Parse a command-line value the way ``papermill -p`` does.
+
+    True/False/None (also true/false/null), int, float; anything else is a
+    string.  Quotes around a value are removed.
+    """
+    if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"":
+        return text[1:-1]
+    lowered = {"true": True, "false": False, "none": None, "null": None}
+    if text.lower() in lowered:
+        return lowered[text.lower()]
+    for cast in (int, float):
+        try:
+            return cast(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_assignments(items: list[str]) -> dict:
+    """``["a=1", "b=x"]`` -> ``{"a": 1, "b": "x"}``."""
+    out = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name.isidentifier():
+            raise StudiesError(
+                f"bad parameter assignment {item!r}: expected name=value"
+            )
+        out[name] = parse_value(value.strip())
+    return out
+
+
+# ---------------------------------------------------------------------------
+# generation
+# ---------------------------------------------------------------------------
+def mpdlib_files(repo: Path) -> list[str]:
+    """Files under mpdlib/ (relative, sorted), bytecode caches excluded."""
+    root = repo / "mpdlib"
+    files = []
+    for dirpath, dirnames, filenames in os.walk(root):
+        dirnames[:] = sorted(d for d in dirnames if d != "__pycache__")
+        for name in filenames:
+            if name.endswith((".pyc", ".pyo")):
+                continue
+            files.append(os.path.relpath(os.path.join(dirpath, name), repo))
+    return sorted(files)
+
+
+def make_escape(path: str) -> str:
+    return path.replace(" ", "\\ ").replace("$", "$$")
+
+
+def chapters_mk(chapters: dict, studies: Path, notebooks_dir: Path, book_dir: Path,
+                build_dir: Path) -> str:
+    """The make fragment: one rule per chapter."""
+    rel = lambda p: os.path.relpath(p, REPO)  # noqa: E731 (paths relative to the Makefile)
+    lines = [
+        f"# Generated by tools/studies.py from {rel(studies)}; do not edit.",
+        f"CHAPTERS := {' '.join(chapters)}",
+        "CHAPTER_NOTEBOOKS := "
+        + " ".join(make_escape(rel(book_dir / f"{cid}.ipynb")) for cid in chapters),
+        "",
+    ]
+    for cid, entry in chapters.items():
+        target = make_escape(rel(book_dir / f"{cid}.ipynb"))
+        source = make_escape(rel(notebooks_dir / entry["notebook"]))
+        stamp = make_escape(rel(build_dir / "entries" / f"{cid}.json"))
+        lines += [
+            f"{target}: {source} {stamp} $(MPDLIB_DEPS) | $(VENV_STAMP)",
+            f"\t$(PY) tools/run_chapter.py {cid}",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def toc_yml(chapters: dict) -> str:
+    doc = {
+        "format": "jb-book",
+        "root": "index",
+        # numbered chapters, so figures are "Fig. 3.2" (numfig_secnum_depth: 1)
+        "options": {"numbered": True},
+        "chapters": [{"file": "intro"}]
+        + [{"file": cid, "title": entry["title"]} for cid, entry in chapters.items()],
+    }
+    header = "# Generated by tools/studies.py from notebooks/studies.yml; do not edit.\n"
+    return header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
+
+
+def remove_stale(chapters: dict, book_dir: Path, build_dir: Path) -> list[Path]:
+    """Delete generated files of chapters that left the studies file."""
+    removed = []
+    entries = build_dir / "entries"
+    known = set(chapters)
+    stale_ids = set()
+    if entries.is_dir():
+        stale_ids |= {p.stem for p in entries.glob("*.json")} - known
+    stale_ids |= {p.stem for p in book_dir.glob("*.ipynb")} - known - set(STATIC_PAGES)
+    for cid in sorted(stale_ids):
+        for p in chapter_outputs(cid, book_dir) + [
+            entries / f"{cid}.json",
+            build_dir / "times" / f"{cid}.json",
+        ]:
+            if p.exists():
+                p.unlink()
+                removed.append(p)
+    return removed
+
+
+def chapter_outputs(cid: str, book_dir: Path) -> list[Path]:
+    """Everything a chapter run publishes; deleted together when a run fails."""
+    return [
+        book_dir / f"{cid}.ipynb",
+        book_dir / f"{cid}.results.csv",
+        book_dir / f"{cid}.metrics.json",
+        book_dir / "_build" / "html" / f"{cid}.html",
+        book_dir / "_build" / "html" / "_sources" / f"{cid}.ipynb",
+    ]
+
+
+def generate(studies: Path, notebooks_dir: Path, book_dir: Path, build_dir: Path) -> None:
+    chapters = load_studies(studies)
+    for cid, entry in chapters.items():
+        nb = notebooks_dir / entry["notebook"]
+        if not nb.is_file():
+            raise StudiesError(f"{studies}: chapter {cid!r}: notebook not found: {nb}")
+        if write_if_different(build_dir / "entries" / f"{cid}.json", entry_text(entry)):
+            print(f"studies: entry '{cid}' changed")
+    write_if_different(build_dir / "mpdlib.files", "\n".join(mpdlib_files(REPO)) + "\n")
+    write_if_different(build_dir / "chapters.mk",
+                       chapters_mk(chapters, studies, notebooks_dir, book_dir, build_dir))
+    write_if_different(book_dir / "_toc.yml", toc_yml(chapters))
+    for p in remove_stale(chapters, book_dir, build_dir):
+        print(f"studies: removed stale {os.path.relpath(p, REPO)}")
+
+
+# ---------------------------------------------------------------------------
+# report
+# ---------------------------------------------------------------------------
+def report(studies: Path, book_dir: Path, build_dir: Path) -> None:
+    chapters = load_studies(studies)
+    print()
+    print(f"{'chapter':<24} {'seconds':>9}  finished             parameters")
+    print(f"{'-' * 24} {'-' * 9}  {'-' * 19}  {'-' * 10}")
+    for cid in chapters:
+        tfile = build_dir / "times" / f"{cid}.json"
+        try:
+            t = json.loads(tfile.read_text())
+            extra = " ".join(f"{k}={v}" for k, v in t.get("overrides", {}).items())
+            print(f"{cid:<24} {t['seconds']:9.1f}  {t['finished']:<19}  "
+                  f"{'studies entry' + (' + ' + extra if extra else '')}")
+        except (FileNotFoundError, ValueError, KeyError):
+            print(f"{cid:<24} {'-':>9}  (no timing recorded)")
+    index = (book_dir / "_build" / "html" / "index.html").resolve()
+    print()
+    print(f"Book: {index}" if index.is_file() else f"Book not built: {index} missing")
+
+
+# ---------------------------------------------------------------------------
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("command", choices=["generate", "report"])
+    ap.add_argument("--studies", type=Path, default=DEFAULT_STUDIES)
+    ap.add_argument("--notebooks-dir", type=Path, default=None,
+                    help="where the notebooks named in the studies file live "
+                         "(default: the studies file's directory)")
+    ap.add_argument("--book-dir", type=Path, default=DEFAULT_BOOK)
+    ap.add_argument("--build-dir", type=Path, default=DEFAULT_BUILD)
+    args = ap.parse_args(argv)
+    studies = args.studies.resolve()
+    notebooks_dir = (args.notebooks_dir or studies.parent).resolve()
+    try:
+        if args.command == "generate":
+            generate(studies, notebooks_dir, args.book_dir.resolve(), args.build_dir.resolve())
+        else:
+            report(studies, args.book_dir.resolve(), args.build_dir.resolve())
+    except StudiesError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
