@@ -68,30 +68,40 @@ class DelayedFusion:
             BHP samples that arrive at this step, as (stamp step, value in Pa).
         """
         ekf = self.ekf
+        k = self.k + 1
+        bhp = [(self._check_stamp(stamp, k), z) for stamp, z in bhp]
         if self.k >= 0:
             ekf.predict(u)
-        self.k += 1
+        self.k = k
         rec = _Step(ekf.x.copy(), ekf.P.copy(), tuple(u))
         self.hist.append(rec)
         if z_pout is not None:
             rec.meas.append(("pout", float(z_pout), u[0]))
         late = []
         for stamp, z in bhp:
-            age = self.k - int(stamp)
-            if age < 0:
-                raise ValueError(f"BHP stamp {stamp} lies in the future of step {self.k}")
+            age = self.k - stamp
             if age == 0:
                 rec.meas.append(("bhp", float(z), u[0]))
             elif self.mode == "fresh":
                 rec.meas.append(("bhp", float(z), u[0]))
             elif self.mode == "rollback":
-                if age > min(self.horizon, self.k):
-                    raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {self.horizon} "
-                                     f"(allowed age 0..{min(self.horizon, self.k)}), stamp step {stamp}")
                 late.append((age, float(z)))
         ekf.update_many(rec.meas)
         if late:
             self._rollback(late)
+
+    def _check_stamp(self, stamp, k):
+        """Refuse a stamp that is not an integer step in ``[k - horizon, k]`` (and not before 0)."""
+        if isinstance(stamp, bool) or not float(stamp).is_integer():
+            raise ValueError(f"BHP stamp {stamp!r} is not a whole step number")
+        stamp = int(stamp)
+        age = k - stamp
+        if age < 0:
+            raise ValueError(f"BHP stamp {stamp} lies in the future of step {k}")
+        if self.mode == "rollback" and age > min(self.horizon, k):
+            raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {self.horizon} "
+                             f"(allowed age 0..{min(self.horizon, k)}), stamp step {stamp}")
+        return stamp
 
     def _rollback(self, late):
         ekf = self.ekf

@@ -27,7 +27,7 @@ what scaling changes (the ``nominal-*`` chapters do).
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
-from .validate import check_positive
+from .validate import check_positive, check_real
 
 
 class AugmentedEKF(ExtendedKalmanFilter):
@@ -56,9 +56,12 @@ class AugmentedEKF(ExtendedKalmanFilter):
         super().__init__(dim_x=n, dim_z=1)
         self.model = model
         self.dt = check_positive("dt", dt, "s")
-        for name, v in (("x0", x0), ("P0_std", P0_std), ("q_std", q_std)):
+        for name, v, lo, lo_open in (("x0", x0, None, False), ("P0_std", P0_std, 0.0, True),
+                                     ("q_std", q_std, 0.0, False)):
             if np.shape(v) != (n,):
                 raise ValueError(f"{name} has shape {np.shape(v)}; expected ({n},) for this model")
+            for i, vi in enumerate(np.asarray(v, dtype=float)):
+                check_real(f"{name}[{i}]", float(vi), lo=lo, lo_open=lo_open)
         scale = np.ones(n)
         if scaled:
             scale[2:] = model.friction.scale

@@ -147,7 +147,7 @@ class PiecewiseLinear(FrictionModel):
         for i, bi in enumerate(b):
             check_real(f"breakpoints[{i}]", float(bi), lo=0.0, unit="m^3/s")
         if np.any(np.diff(b) <= 0):
-            raise ValueError(f"breakpoints = {list(b)} must be strictly increasing")
+            raise ValueError(f"breakpoints = {b.tolist()} must be strictly increasing")
         self.breakpoints = b
         self.names = tuple(f"F{i}" for i in range(b.size))
 

@@ -26,6 +26,7 @@ def steady_mask(t, flows, window_s):
     t = np.asarray(t, dtype=float)
     flows = np.atleast_2d(np.asarray(flows, dtype=float))
     changed = np.zeros(t.size, dtype=bool)
+    changed[0] = True  # the start of the run (initial transient) is not steady
     changed[1:] = np.any(np.abs(np.diff(flows, axis=1)) > 1e-9, axis=0)
     last_change = np.maximum.accumulate(np.where(changed, t, -np.inf))
     return (t - last_change) >= window_s

@@ -82,9 +82,12 @@ class FlowProfile:
         if arr.ndim != 2 or arr.shape[1] != 4 or arr.shape[0] < 1:
             raise ValueError(f"flow table has shape {arr.shape}; expected (N, 4) rows (t, q_in, q_out, q_fill)")
         if not np.all(np.isfinite(arr)):
-            raise ValueError("flow table holds non-finite values")
+            bad = arr[~np.isfinite(arr)][0]
+            raise ValueError(f"flow table holds the non-finite value {bad}; allowed: finite numbers")
         if np.any(np.diff(arr[:, 0]) <= 0):
-            raise ValueError("flow table times must be strictly increasing")
+            i = int(np.flatnonzero(np.diff(arr[:, 0]) <= 0)[0])
+            raise ValueError(f"flow table times must be strictly increasing; t = {arr[i + 1, 0]:g} s "
+                             f"follows t = {arr[i, 0]:g} s")
         self.t = arr[:, 0]
         self.q = units.lpm_to_m3s(arr[:, 1:] * scale)
         for j, name in enumerate(("q_in", "q_out", "q_fill")):
@@ -97,7 +100,8 @@ class FlowProfile:
                                  f"allowed range [0, {units.m3s_to_lpm(q_max):g}] l/min (raise q_max_lpm "
                                  f"explicitly for an unphysical study)")
         if system == "agr" and np.any(self.q[:, 2] != 0):
-            raise ValueError("q_fill must be 0 for the AGR system, which has no fill pump")
+            raise ValueError(f"q_fill = {units.m3s_to_lpm(self.q[:, 2].max()):g} l/min in an AGR profile; "
+                             f"allowed value 0 (the AGR system has no fill pump)")
 
     def at(self, t):
         """Flows ``(q_in, q_out, q_fill)`` at time ``t``, m^3/s."""

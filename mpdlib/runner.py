@@ -31,7 +31,7 @@ from .models import SimplifiedModel
 from .params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, MudState, WellParams, check_system
 from .plant import DesignPlant
 from .profiles import PROFILE_NAMES, make_profile
-from .sensors import SensorConfig, Telemetry
+from .sensors import SensorConfig, Telemetry, check_windows
 from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
 
 PLANTS = ("design",)
@@ -105,6 +105,30 @@ class StudyConfig:
         check_real("plant_sigma_rho_kgm3", self.plant_sigma_rho_kgm3, lo=0.0, unit="kg/m^3/sqrt(s)")
         check_real("bhp_delay_s", self.bhp_delay_s, lo=0.0, hi=3600.0, unit="s")
         check_real("bhp_interval_s", self.bhp_interval_s, lo=0.0, hi=3600.0, lo_open=True, unit="s")
+        n = self.t_end_s / self.dt_s
+        if abs(n - round(n)) > 1e-9:
+            raise ValueError(f"t_end_s = {self.t_end_s:g} s must be a whole multiple of dt_s = {self.dt_s:g} s")
+        self.pout_outages_s = [list(w) for w in check_windows("pout_outages_s", self.pout_outages_s)]
+        self.bhp_outages_s = [list(w) for w in check_windows("bhp_outages_s", self.bhp_outages_s)]
+        if self.friction == "piecewise" and self.pwl_breakpoints_lpm is None:
+            raise ValueError("pwl_breakpoints_lpm = None: friction = 'piecewise' needs at least two "
+                             "breakpoints in l/min, e.g. [0, 500, 1000, 1500]")
+        if self.friction != "piecewise" and self.pwl_breakpoints_lpm is not None:
+            raise ValueError(f"pwl_breakpoints_lpm = {self.pwl_breakpoints_lpm!r} is only used by "
+                             f"friction = 'piecewise', not {self.friction!r}")
+        self.friction_model()
+        h_r = self.well().h_r
+        for name in ("h_est_m", "h_true_m"):
+            if getattr(self, name) is not None:
+                check_real(name, getattr(self, name), lo=0.0, hi=h_r, lo_open=True, hi_open=True,
+                           unit="m (mud level above the pump, inside (0, h_r))")
+        for name in ("rho_est_kgm3", "rho_true_kgm3"):
+            if getattr(self, name) is not None:
+                check_positive(name, getattr(self, name), "kg/m^3")
+        for name in ("fa_est", "fa_true"):
+            if getattr(self, name) is not None:
+                check_real(name, getattr(self, name), lo=0.0, unit="Pa/(m^3/s)")
+        Telemetry(self.sensors(), self.dt_s, None)  # interval and delay must be multiples of dt
 
     @classmethod
     def from_params(cls, **params):

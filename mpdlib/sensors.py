@@ -20,10 +20,13 @@ import numpy as np
 from .validate import check_positive, check_real
 
 
-def _check_windows(name, windows):
+def check_windows(name, windows):
+    """Check a list of time windows ``[(t0, t1), ...]`` with ``0 <= t0 < t1`` (s) and return it as tuples."""
     out = []
+    if isinstance(windows, (str, bytes)) or not hasattr(windows, "__iter__"):
+        raise ValueError(f"{name} = {windows!r} must be a list of [t0, t1] windows in s")
     for i, w in enumerate(windows):
-        if len(w) != 2:
+        if not hasattr(w, "__len__") or len(w) != 2:
             raise ValueError(f"{name}[{i}] = {w!r} must be a pair (t0, t1) in s")
         t0 = check_real(f"{name}[{i}][0]", w[0], lo=0.0, unit="s")
         t1 = check_real(f"{name}[{i}][1]", w[1], lo=t0, lo_open=True, unit="s")
@@ -51,8 +54,8 @@ class SensorConfig:
         check_positive("bhp_interval_s", self.bhp_interval_s, "s")
         check_real("bhp_delay_s", self.bhp_delay_s, lo=0.0, unit="s")
         check_real("bhp_min_flow", self.bhp_min_flow, lo=0.0, unit="m^3/s")
-        object.__setattr__(self, "pout_outages", _check_windows("pout_outages", self.pout_outages))
-        object.__setattr__(self, "bhp_outages", _check_windows("bhp_outages", self.bhp_outages))
+        object.__setattr__(self, "pout_outages", check_windows("pout_outages", self.pout_outages))
+        object.__setattr__(self, "bhp_outages", check_windows("bhp_outages", self.bhp_outages))
 
 
 def _in_windows(t, windows):
@@ -93,8 +96,10 @@ class Telemetry:
         """
         cfg, t = self.cfg, k * self.dt
         z_pout = None
-        if k % self.pout_every == 0 and not _in_windows(t, cfg.pout_outages):
-            z_pout = p_out + cfg.sigma_pout * self.rng.standard_normal()
+        if k % self.pout_every == 0:
+            noise = cfg.sigma_pout * self.rng.standard_normal()  # drawn always: outages never shift the stream
+            if not _in_windows(t, cfg.pout_outages):
+                z_pout = p_out + noise
         if k % self.bhp_every == 0:
             noise = cfg.sigma_bhp * self.rng.standard_normal()  # drawn always: gating never shifts the stream
             if q_in >= cfg.bhp_min_flow and not _in_windows(t, cfg.bhp_outages):

@@ -5,7 +5,7 @@ never clamped silently and never allowed to crash deep inside numpy.
 """
 
 import math
-from numbers import Real
+from numbers import Integral, Real
 
 
 def _fmt(x):
@@ -63,12 +63,14 @@ def check_choice(name, value, choices):
 
 def check_int(name, value, lo=None, hi=None):
     """Return ``value`` as an int after checking it is an integer in ``[lo, hi]``."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        if isinstance(value, float) and value.is_integer():
+    if isinstance(value, bool) or not isinstance(value, Integral):
+        if (not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(float(value))
+                and float(value).is_integer()):
             value = int(value)
         else:
             raise ValueError(f"{name} = {value!r} is not an integer; allowed range "
                              f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]")
+    value = int(value)
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         raise ValueError(f"{name} = {value} is out of range; allowed range "
                          f"[{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}]")

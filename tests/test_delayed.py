@@ -178,8 +178,8 @@ def test_stamp_before_the_first_step_refused():
     """A stamp before step 0 (here -2, at step 6) lies within the horizon by age but has no
     stored step. It must be refused; it must not be fused into some other step.
 
-    Fails with mpdlib as of this writing: ``_rollback`` indexes ``hist[n - 1 - age]`` with a
-    negative index and silently fuses the sample at step 5 (see the report).
+    Regression test: ``_rollback`` indexed ``hist[n - 1 - age]`` with a negative index and
+    silently fused the sample at step 5 while the age check only compared with the horizon.
     """
     fus = DelayedFusion(make_ekf("agr"), 30, "rollback")
     for _ in range(6):

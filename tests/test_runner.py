@@ -117,11 +117,12 @@ def test_steady_mask_hand_made():
     q1 = [1, 1, 1, 2, 2, 2, 2, 2, 2, 2, 2, 2]
     q2 = [0, 0, 0, 0, 0, 0, 5, 5, 5, 5, 5, 5]
     m = steady_mask(t, [q1, q2], 3.0)
-    # changes at t = 3 (q1) and t = 6 (q2); steady again 3 s after each; the start counts as steady
-    expected = [1, 1, 1, 0, 0, 0, 0, 0, 0, 1, 1, 1]
+    # changes at t = 3 (q1) and t = 6 (q2); steady again 3 s after each; the start of the run
+    # counts as a change (the initial transient is not steady flow)
+    expected = [0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 1, 1]
     np.testing.assert_array_equal(m, np.array(expected, bool))
     np.testing.assert_array_equal(steady_mask(t, q1, 0.0), np.ones(12, bool))
-    np.testing.assert_array_equal(steady_mask(t, q1, 2.0), np.array([1, 1, 1, 0, 0, 1, 1, 1, 1, 1, 1, 1], bool))
+    np.testing.assert_array_equal(steady_mask(t, q1, 2.0), np.array([0, 0, 1, 0, 0, 1, 1, 1, 1, 1, 1, 1], bool))
 
 
 def test_rmse_and_maxabs_skip_nan():
@@ -242,11 +243,9 @@ def test_config_defaults_are_the_thesis_tables():
     assert c.well().q_max == pytest.approx(2000.0 / 60000.0)
 
 
-@pytest.mark.xfail(strict=True, reason="questionable, reported: p_out noise is drawn only outside p_out "
-                   "outages, so an outage shifts every later noise sample of both sensors")
 def test_pout_outage_does_not_shift_later_noise():
-    """Studies that differ only by a p_out outage should see the same noise after it
-    (BHP gating is written to keep the stream aligned; p_out outages are not)."""
+    """Studies that differ only by a p_out outage see the same noise after it:
+    noise is drawn for every sample, delivered or not."""
     a = run_study(t_end_s=300.0)
     b = run_study(t_end_s=300.0, pout_outages_s=[(100, 130)])
     np.testing.assert_array_equal(a.table["bhp_meas_bar"][150:], b.table["bhp_meas_bar"][150:])

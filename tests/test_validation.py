@@ -82,12 +82,12 @@ CASES = [
      rx("breakpoints = [", "must be strictly increasing")),
     ("breakpoints negative", lambda: PiecewiseLinear([-0.001, 0.01]), rx("breakpoints[0] = -0.001 m^3/s", "allowed range [0, inf]")),
     ("breakpoints too few", lambda: PiecewiseLinear([0.01]), rx("breakpoints = [0.01] must hold at least two flows")),
-    ("piecewise without breakpoints", lambda: _short(friction="piecewise"), rx("friction = 'piecewise' needs breakpoints")),
+    ("piecewise without breakpoints", lambda: _short(friction="piecewise"), rx("pwl_breakpoints_lpm = None", "friction = 'piecewise' needs at least two breakpoints")),
     # --- sensors -------------------------------------------------------------
     ("outage t1 == t0", lambda: SensorConfig(bhp_outages=((100.0, 100.0),)),
      rx("bhp_outages[0][1] = 100 s", "allowed range (100, inf]")),
     ("outage t1 < t0 in study", lambda: _short(pout_outages_s=[(0, 1), (300.0, 200.0)]),
-     rx("pout_outages[1][1] = 200 s", "allowed range (300, inf]")),
+     rx("pout_outages_s[1][1] = 200 s", "allowed range (300, inf]")),
     ("outage t0 negative", lambda: SensorConfig(pout_outages=((-5.0, 10.0),)), rx("pout_outages[0][0] = -5 s", "allowed range [0, inf]")),
     ("outage not a pair", lambda: SensorConfig(pout_outages=((1.0, 2.0, 3.0),)), rx("pout_outages[0] = (1.0, 2.0, 3.0) must be a pair")),
     ("bhp interval not multiple", lambda: _short(bhp_interval_s=45.5), rx("bhp_interval_s = 45.5 s", "whole multiple", "dt = 1 s")),
@@ -108,8 +108,8 @@ CASES = [
     ("h_std_m zero", lambda: StudyConfig(h_std_m=0.0), rx("h_std_m = 0", "allowed range (0, inf]")),
     ("q_max_lpm zero", lambda: StudyConfig(q_max_lpm=0.0), rx("q_max_lpm = 0 l/min", "allowed range (0, inf]")),
     ("plant sigma_q negative", lambda: StudyConfig(plant_sigma_q_lpm=-1.0), rx("plant_sigma_q_lpm = -1 l/min", "allowed range [0, inf]")),
-    ("initial estimate above h_r", lambda: _short(h_est_m=2200.0), rx("h = 2200 m", "allowed range (0, 2150)")),
-    ("truth density negative", lambda: _short(rho_true_kgm3=-1.0), rx("rho_a = -1 kg/m^3", "allowed range (0, inf]")),
+    ("initial estimate above h_r", lambda: _short(h_est_m=2200.0), rx("h_est_m = 2200 m", "allowed range (0, 2150)")),
+    ("truth density negative", lambda: _short(rho_true_kgm3=-1.0), rx("rho_true_kgm3 = -1 kg/m^3", "allowed range (0, inf]")),
     ("plant dt", lambda: DesignPlant("ors", WellParams(), MudState(2040.0, 1865.0, 1.1e8),
                                      np.random.default_rng(0)).step(0.0, 0.01, 0.01), rx("dt = 0 s", "allowed range (0, inf]")),
 ]
@@ -131,7 +131,7 @@ def test_q_fill_in_agr_profile_refused():
     Its message does not show the offending value (questionable, see report); only the
     parts that are there are asserted.
     """
-    with pytest.raises(ValueError, match=r"q_fill must be 0 for the AGR system"):
+    with pytest.raises(ValueError, match=r"q_fill = 300 l/min in an AGR profile; allowed value 0"):
         FlowProfile([(0, 1000, 1000, 0), (10, 1000, 1000, 300)], QMAX, "agr")
 
 
@@ -139,8 +139,8 @@ def test_integral_float_seed_runs_like_the_int_seed():
     """check_int accepts an integral float (2.0) as 2, so StudyConfig accepts seed=2.0;
     run_study must then either refuse it with ValueError or run exactly as seed=2.
 
-    Fails with mpdlib as of this writing: StudyConfig.__post_init__ discards check_int's
-    converted value, and numpy.random.SeedSequence(2.0) raises TypeError (see the report).
+    Regression test: StudyConfig.__post_init__ discarded check_int's converted value, and
+    numpy.random.SeedSequence(2.0) then raised TypeError inside run_study.
     """
     try:
         r = run_study(seed=2.0, t_end_s=20.0)
