@@ -80,4 +80,6 @@ sphinx:
     # myst-nb would load require.js and the widget manager from CDNs on pages
     # with ipywidgets state; there are none, and nothing may load remotely.
     nb_ipywidgets_js: {}
+    # text/markdown outputs of code cells are parsed as MyST (tables, math, roles)
+    nb_render_markdown_format: myst
     html_show_sourcelink: false

@@ -13,7 +13,10 @@ the profiles here are **reconstructions** from what the text says about them:
     the same shape, plus periods where the fill pump q_f raises the level,
     one of them at zero main-pump flow.
 ``high_flow``
-    issue 4 uses it: the same shape but never ramped below 800 l/min.
+    the thesis's 7.2.2 profile: steps and ramps, never below 800 l/min.
+``level_steps``
+    not in the thesis: q_in held at 1000 l/min while q_out steps move the
+    level, to show what the filter learns without any change of q_in.
 
 A profile is a table of breakpoints ``(t, q_in, q_out, q_fill)`` in s and l/min,
 linearly interpolated; ``flow_scale`` multiplies every flow (thesis 6.2 uses
@@ -51,11 +54,19 @@ _HIGH_FLOW = [  # both systems: never below 800 l/min (thesis 7.2.2, figures 7.9
     (2700, 1000, 1000, 0), (3000, 1000, 1000, 0),
 ]
 
+_LEVEL_STEPS = [  # q_in held at 1000 l/min; only q_out moves the level (no friction excitation)
+    (0, 1000, 1000, 0), (200, 1000, 1000, 0), (210, 1000, 1300, 0), (500, 1000, 1300, 0),
+    (510, 1000, 1000, 0), (1800, 1000, 1000, 0), (1810, 1000, 700, 0), (2100, 1000, 700, 0),
+    (2110, 1000, 1000, 0), (3000, 1000, 1000, 0),
+]
+
 PROFILES = {
     ("nominal", "agr"): _AGR_NOMINAL,
     ("nominal", "ors"): _ORS_NOMINAL,
     ("high_flow", "agr"): _HIGH_FLOW,
     ("high_flow", "ors"): _HIGH_FLOW,
+    ("level_steps", "agr"): _LEVEL_STEPS,
+    ("level_steps", "ors"): _LEVEL_STEPS,
 }
 PROFILE_NAMES = sorted({name for name, _ in PROFILES})
 
