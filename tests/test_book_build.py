@@ -26,7 +26,6 @@ RUN_CHAPTER = REPO / "tools" / "run_chapter.py"
 STUDIES_TOOL = REPO / "tools" / "studies.py"
 STUDIES = REPO / "notebooks" / "studies.yml"
 JUPYTER_BOOK = Path(sys.executable).parent / "jupyter-book"
-SMOKE = "t_end_s=300"
 
 sys.path.insert(0, str(REPO / "tools"))
 import studies as S  # noqa: E402
@@ -231,7 +230,8 @@ def test_book_builds_offline(tmp_path):
     chapters = S.load_studies(STUDIES)
 
     def execute(cid):
-        return cid, run_chapter(cid, tmp_path, "--params", SMOKE)
+        smoke = " ".join(f"{k}={v}" for k, v in S.SMOKE_OVERRIDES[cid].items())
+        return cid, run_chapter(cid, tmp_path, "--params", smoke)
 
     with ThreadPoolExecutor(max_workers=max(2, min(4, os.cpu_count() or 2))) as pool:
         for cid, r in pool.map(execute, chapters):

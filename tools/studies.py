@@ -52,6 +52,11 @@ class StudiesError(Exception):
 # ---------------------------------------------------------------------------
 # reading
 # ---------------------------------------------------------------------------
+SMOKE_OVERRIDES: dict[str, dict] = {}
+"""Per chapter, the overrides that make it a short smoke run (the ``smoke:`` key of its
+entry, used by the tests only; not part of the entry's stamp)."""
+
+
 def load_studies(path: Path) -> dict[str, dict]:
     """Return {chapter id: entry} in file order, validated."""
     path = Path(path)
@@ -74,22 +79,26 @@ def load_studies(path: Path) -> dict[str, dict]:
             raise StudiesError(f"{path}: chapter id {cid!r} clashes with a static page")
         if not isinstance(entry, dict):
             raise StudiesError(f"{path}: chapter {cid!r}: entry must be a mapping")
-        unknown = set(entry) - {"title", "notebook", "parameters"}
+        unknown = set(entry) - {"title", "notebook", "parameters", "smoke"}
         if unknown:
             raise StudiesError(
                 f"{path}: chapter {cid!r}: unknown key(s) {sorted(unknown)}; "
-                "allowed: title, notebook, parameters"
+                "allowed: title, notebook, parameters, smoke"
             )
         if not entry.get("notebook"):
             raise StudiesError(f"{path}: chapter {cid!r}: 'notebook:' is required")
         params = entry.get("parameters") or {}
         if not isinstance(params, dict):
             raise StudiesError(f"{path}: chapter {cid!r}: 'parameters:' must be a mapping")
+        smoke = entry.get("smoke") or {}
+        if not isinstance(smoke, dict):
+            raise StudiesError(f"{path}: chapter {cid!r}: 'smoke:' must be a mapping")
         chapters[cid] = {
             "title": str(entry.get("title") or cid),
             "notebook": str(entry["notebook"]),
             "parameters": {str(k): v for k, v in params.items()},
         }
+        SMOKE_OVERRIDES[cid] = {str(k): v for k, v in smoke.items()}
     if not chapters:
         raise StudiesError(f"{path}: no chapters")
     return chapters
