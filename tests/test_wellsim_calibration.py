@@ -1,0 +1,27 @@
+"""The calibrated mud sets reproduce the thesis's pressure levels and friction factors."""
+
+import pytest
+
+from mpdlib.units import bar_to_pa
+from mpdlib.wellsim import get_mud
+from mpdlib.wellsim.calibration import BHP_TARGET, FA_TARGET, calibrate_mud, calibration_report
+
+
+@pytest.mark.parametrize("system, fa_lo, fa_hi", [("agr", 5.0, 6.0), ("ors", 19.0, 23.0)])
+def test_calibration_targets(system, fa_lo, fa_hi):
+    for n in (100, 200):
+        rep = calibration_report(system, n_cells=n)
+        assert 1660.0 < rep["bhp_ref_bar"] < 1680.0
+        assert fa_lo < rep["friction_ref_bar"] < fa_hi
+        assert rep["F_a"] == pytest.approx(FA_TARGET[system], rel=0.01)
+        assert rep["bhp_ref"] == pytest.approx(BHP_TARGET, abs=bar_to_pa(0.1))
+    # the mean annulus density is near the thesis's initial estimate (1850 AGR, 1880 ORS)
+    assert abs(rep["rho_a"] - {"agr": 1850.0, "ors": 1880.0}[system]) < 15.0
+
+
+@pytest.mark.parametrize("system", ["agr", "ors"])
+def test_hard_coded_muds_are_the_calibration(system):
+    fitted = calibrate_mud(system, n_cells=200)
+    mud = get_mud(system)
+    assert fitted.rho_ref == pytest.approx(mud.rho_ref, abs=0.01)
+    assert fitted.K == pytest.approx(mud.K, rel=1e-4)
