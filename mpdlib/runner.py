@@ -34,7 +34,7 @@ from .profiles import PROFILE_NAMES, make_profile
 from .sensors import SensorConfig, Telemetry, check_windows
 from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
 
-PLANTS = ("design",)
+PLANTS = ("design", "wellsim")
 
 
 @dataclass
@@ -83,6 +83,8 @@ class StudyConfig:
     fa_true: float = None
     plant_sigma_q_lpm: float = 5.0
     plant_sigma_rho_kgm3: float = 0.0
+    # high-fidelity plant
+    wellsim_cells: int = 100
 
     def __post_init__(self):
         check_system(self.system)
@@ -90,6 +92,7 @@ class StudyConfig:
         check_real("t_end_s", self.t_end_s, lo=0.0, hi=1e6, lo_open=True, unit="s")
         check_real("dt_s", self.dt_s, lo=0.0, hi=60.0, lo_open=True, unit="s")
         self.seed = check_int("seed", self.seed, lo=0)
+        self.wellsim_cells = check_int("wellsim_cells", self.wellsim_cells, lo=4, hi=5000)
         check_real("bhp_min_flow_lpm", self.bhp_min_flow_lpm, lo=0.0, unit="l/min")
         check_positive("sigma_pout_bar", self.sigma_pout_bar, "bar")
         check_positive("sigma_bhp_bar", self.sigma_bhp_bar, "bar")
@@ -193,8 +196,25 @@ class StudyResult:
 
 
 def _plant(cfg, well, rng):
+    if cfg.plant == "wellsim":
+        from .wellsim.plant import WellSimPlant
+        return WellSimPlant(cfg.system, n_cells=cfg.wellsim_cells, h0=cfg.truth().h)
     return DesignPlant(cfg.system, well, cfg.truth(), rng,
                        sigma_q=units.lpm_to_m3s(cfg.plant_sigma_q_lpm), sigma_rho=cfg.plant_sigma_rho_kgm3)
+
+
+def _true_friction(model, out):
+    """The plant's friction in the sense of eq. 3.4/3.7: BHP minus the hydrostatic part.
+
+    The design plant reports it; for the high-fidelity well it is BHP minus the
+    hydrostatic BHP of the simplified model with the well's depth-weighted mean
+    density ``rho_a_hyd`` (which makes eq. 3.4/3.7 exact at zero flow).
+    """
+    if "friction" in out:
+        return out["friction"]
+    if "rho_a_hyd" in out:
+        return out["bhp"] - model.hydrostatic_bhp(np.array([out["h"], out["rho_a_hyd"]]))
+    return np.nan
 
 
 def run_study(**params):
@@ -223,6 +243,7 @@ def run_study(**params):
         t = k * cfg.dt_s
         u = profile.at(max(t - cfg.dt_s, 0.0))
         out = plant.reset(*u) if k == 0 else plant.step(cfg.dt_s, *u)
+        u = (out["q_in"], out["q_out"], out["q_fill"])  # the flows the pumps delivered
         z_pout, arrivals = tel.sample(k, out["p_out"], out["bhp"], u[0])
         fusion.step(u, z_pout, arrivals)
         x, P = ekf.x_phys, ekf.P_phys
@@ -232,7 +253,7 @@ def run_study(**params):
             "q_fill_lpm": units.m3s_to_lpm(u[2]),
             "h_true_m": out["h"], "h_est_m": x[0], "h_std_m": math.sqrt(P[0, 0]),
             "rho_true_kgm3": out["rho_a"], "rho_est_kgm3": x[1], "rho_std_kgm3": math.sqrt(P[1, 1]),
-            "fric_true_bar": units.pa_to_bar(out.get("friction", np.nan)),
+            "fric_true_bar": units.pa_to_bar(_true_friction(model, out)),
             "fric_est_bar": units.pa_to_bar(fr.value(u[0], x[2:])),
             "fqref_true_bar": units.pa_to_bar(out["theta"][0] * Q_REF) if "theta" in out else np.nan,
             "fqref_est_bar": units.pa_to_bar(fr.value(Q_REF, x[2:])),
@@ -251,6 +272,9 @@ def run_study(**params):
         thetas[k] = x[2:]
     for i, name in enumerate(fr.names):
         tab[f"theta_{name}_est"] = thetas[:, i]
+    if cfg.plant == "wellsim":
+        # no friction "truth" at 1000 l/min in the well: leave it NaN rather than invent one
+        tab["fqref_true_bar"][:] = np.nan
     metrics = estimation_metrics(tab)
     metrics["n_rollbacks"] = fusion.rollbacks
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())

@@ -21,3 +21,13 @@ chapters:
     notebook: estimation.md
     parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
     smoke: {t_end_s: 300.0}
+  friction:
+    title: "Friction of the high-fidelity well and its fits (thesis chapter 4)"
+    notebook: friction.md
+    parameters: {}
+    smoke: {n_flows: 21}
+  pressure-drop:
+    title: "Pressure drop: simplified model against the high-fidelity well, seawater and air in the riser"
+    notebook: pressure-drop.md
+    parameters: {}
+    smoke: {n_cells: 40}

@@ -282,3 +282,22 @@ def test_loop_order_zero_order_hold():
     dh = (q[1:, 0] + q[1:, 2] - q[1:, 1]) / 0.652
     np.testing.assert_allclose(np.diff(tab["h_true_m"]), dh, rtol=1e-6, atol=1e-9)
     assert np.ptp(tab["h_true_m"]) > 1.0       # the level does move in this profile
+
+
+# ---------------------------------------------------------------- high-fidelity plant
+def test_wellsim_plant_runs_through_the_same_runner():
+    """plant="wellsim" is accepted wherever plant="design" is; truth columns come from the well."""
+    r = run_study(plant="wellsim", t_end_s=120.0, wellsim_cells=40)
+    t = r.table
+    assert np.all(np.isfinite(t["bhp_true_bar"])) and np.all(np.isfinite(t["h_true_m"]))
+    # BHP at the thesis's level band, and the friction "truth" is BHP minus the hydrostatic part
+    assert 1600.0 < t["bhp_true_bar"][0] < 1700.0
+    assert 3.0 < t["fric_true_bar"][0] < 9.0          # AGR calibration: about 5.7 bar at 1000 l/min
+    assert np.all(np.isnan(t["fqref_true_bar"]))       # no friction factor exists in the well
+    # continuous BHP: the estimate tracks the well's BHP
+    assert r.metrics["bhp_rmse_steady_bar"] < 0.5
+
+
+def test_wellsim_plant_refuses_bad_cell_count():
+    with pytest.raises(ValueError, match=r"wellsim_cells = 2 is out of range; allowed range \[4, 5000\]"):
+        StudyConfig(plant="wellsim", wellsim_cells=2)
