@@ -27,10 +27,10 @@ FUSION_MODES = ("rollback", "drop", "fresh")
 
 
 class _Step:
-    __slots__ = ("x_prior", "P_prior", "u", "meas")
+    __slots__ = ("prior", "u", "meas")
 
-    def __init__(self, x_prior, P_prior, u):
-        self.x_prior, self.P_prior, self.u = x_prior, P_prior, u
+    def __init__(self, prior, u):
+        self.prior, self.u = prior, u  # prior: the filter's snapshot() after predicting into this step
         self.meas = []
 
 
@@ -39,7 +39,9 @@ class DelayedFusion:
 
     Parameters
     ----------
-    ekf : mpdlib.estimator.AugmentedEKF
+    ekf : mpdlib.estimator.AugmentedEKF or mpdlib.switched.SwitchedEKF
+        Anything with ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
+        ``restore(snap)``.
     horizon_steps : int
         How many past steps are kept; samples older than this are refused.
     mode : {"rollback", "drop", "fresh"}
@@ -73,7 +75,7 @@ class DelayedFusion:
         if self.k >= 0:
             ekf.predict(u)
         self.k = k
-        rec = _Step(ekf.x.copy(), ekf.P.copy(), tuple(u))
+        rec = _Step(ekf.snapshot(), tuple(u))
         self.hist.append(rec)
         if z_pout is not None:
             rec.meas.append(("pout", float(z_pout), u[0]))
@@ -112,11 +114,11 @@ class DelayedFusion:
             old.meas.append(("bhp", z, old.u[0]))
         first = n - 1 - oldest
         rec = self.hist[first]
-        ekf.x, ekf.P = rec.x_prior.copy(), rec.P_prior.copy()
+        ekf.restore(rec.prior)
         ekf.update_many(rec.meas)
         for j in range(first + 1, n):
             ekf.predict(self.hist[j].u)
             rec = self.hist[j]
-            rec.x_prior, rec.P_prior = ekf.x.copy(), ekf.P.copy()
+            rec.prior = ekf.snapshot()
             ekf.update_many(rec.meas)
         self.rollbacks += 1

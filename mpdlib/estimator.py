@@ -40,7 +40,8 @@ class AugmentedEKF(ExtendedKalmanFilter):
     x0 : array_like
         Initial estimate, physical units (m, kg/m^3, friction parameters in SI).
     P0_std : array_like
-        Initial standard deviations, physical units.
+        Initial standard deviations, physical units. A zero (with a zero in
+        ``q_std``) keeps that state fixed at its initial value: a known parameter.
     q_std : array_like
         Process-noise intensities, physical units per sqrt(s) (random walks).
     sigma_pout, sigma_bhp : float
@@ -56,7 +57,7 @@ class AugmentedEKF(ExtendedKalmanFilter):
         super().__init__(dim_x=n, dim_z=1)
         self.model = model
         self.dt = check_positive("dt", dt, "s")
-        for name, v, lo, lo_open in (("x0", x0, None, False), ("P0_std", P0_std, 0.0, True),
+        for name, v, lo, lo_open in (("x0", x0, None, False), ("P0_std", P0_std, 0.0, False),
                                      ("q_std", q_std, 0.0, False)):
             if np.shape(v) != (n,):
                 raise ValueError(f"{name} has shape {np.shape(v)}; expected ({n},) for this model")
@@ -71,6 +72,15 @@ class AugmentedEKF(ExtendedKalmanFilter):
         self.Q = np.diag((np.asarray(q_std, dtype=float) / scale) ** 2 * self.dt)
         self.sigma_pout = check_positive("sigma_pout", sigma_pout, "Pa")
         self.sigma_bhp = check_positive("sigma_bhp", sigma_bhp, "Pa")
+
+    # --- snapshots for rollback (mpdlib.delayed) ----------------------------
+    def snapshot(self):
+        """Copy of the filter's state and covariance."""
+        return self.x.copy(), self.P.copy()
+
+    def restore(self, snap):
+        """Reset the filter to a :meth:`snapshot`."""
+        self.x, self.P = snap[0].copy(), snap[1].copy()
 
     # --- physical views -------------------------------------------------
     @property

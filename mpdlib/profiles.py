@@ -17,6 +17,9 @@ the profiles here are **reconstructions** from what the text says about them:
 ``level_steps``
     not in the thesis: q_in held at 1000 l/min while q_out steps move the
     level, to show what the filter learns without any change of q_in.
+``levels``
+    figure 7.17's "different flows": 1200 l/min, then 1600, 800, 400, 150
+    and 1000 l/min, each held 270-370 s, all inside the 1000-2800 s BHP outage.
 
 A profile is a table of breakpoints ``(t, q_in, q_out, q_fill)`` in s and l/min,
 linearly interpolated; ``flow_scale`` multiplies every flow (thesis 6.2 uses
@@ -60,6 +63,12 @@ _LEVEL_STEPS = [  # q_in held at 1000 l/min; only q_out moves the level (no fric
     (2110, 1000, 1000, 0), (3000, 1000, 1000, 0),
 ]
 
+_LEVELS = [  # several flow levels, each held for 300-400 s (for the long BHP outage of figure 7.17)
+    (0, 1200, 1200, 0), (1000, 1200, 1200, 0), (1030, 1600, 1600, 0), (1300, 1600, 1600, 0),
+    (1330, 800, 800, 0), (1700, 800, 800, 0), (1730, 400, 400, 0), (2100, 400, 400, 0),
+    (2130, 150, 150, 0), (2500, 150, 150, 0), (2530, 1000, 1000, 0), (3000, 1000, 1000, 0),
+]
+
 PROFILES = {
     ("nominal", "agr"): _AGR_NOMINAL,
     ("nominal", "ors"): _ORS_NOMINAL,
@@ -67,6 +76,8 @@ PROFILES = {
     ("high_flow", "ors"): _HIGH_FLOW,
     ("level_steps", "agr"): _LEVEL_STEPS,
     ("level_steps", "ors"): _LEVEL_STEPS,
+    ("levels", "agr"): _LEVELS,
+    ("levels", "ors"): _LEVELS,
 }
 PROFILE_NAMES = sorted({name for name, _ in PROFILES})
 

@@ -32,9 +32,11 @@ from .params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, MudState, Well
 from .plant import DesignPlant
 from .profiles import PROFILE_NAMES, make_profile
 from .sensors import SensorConfig, Telemetry, check_windows
+from .switched import SwitchedEKF
 from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
 
 PLANTS = ("design", "wellsim")
+ESTIMATORS = ("ekf", "switched")
 
 
 @dataclass
@@ -65,7 +67,10 @@ class StudyConfig:
     flow_scale: float = 1.0
     q_max_lpm: float = 2000.0
     # estimator
+    estimator_kind: str = "ekf"
+    switch_edges_lpm: list = field(default_factory=lambda: [400.0, 1100.0])
     friction: str = "linear"
+    friction_init: str = "table"
     pwl_breakpoints_lpm: list = None
     scaled: bool = True
     h_est_m: float = None
@@ -100,10 +105,22 @@ class StudyConfig:
         check_choice("flow_profile", self.flow_profile, PROFILE_NAMES)
         check_positive("q_max_lpm", self.q_max_lpm, "l/min")
         check_choice("friction", self.friction, FRICTION_MODELS)
+        check_choice("estimator_kind", self.estimator_kind, ESTIMATORS)
+        check_choice("friction_init", self.friction_init, ("table", "fit"))
+        if self.estimator_kind == "switched":
+            if self.friction != "linear":
+                raise ValueError(f"friction = {self.friction!r}: the switched bank uses linear friction per band; "
+                                 f"allowed value 'linear'")
+            edges = [check_real(f"switch_edges_lpm[{i}]", e, lo=0.0, hi=self.q_max_lpm, lo_open=True, unit="l/min")
+                     for i, e in enumerate(self.switch_edges_lpm)]
+            if not edges or any(b <= a for a, b in zip(edges[:-1], edges[1:])):
+                raise ValueError(f"switch_edges_lpm = {self.switch_edges_lpm!r} must be a non-empty, strictly "
+                                 f"increasing list of flows in (0, q_max_lpm] l/min")
         if not isinstance(self.scaled, bool):
             raise ValueError(f"scaled = {self.scaled!r} must be True or False")
-        for name in ("h_std_m", "rho_std_kgm3", "fric_std_rel", "q_h_m", "q_rho_kgm3", "q_fric_bar"):
+        for name in ("h_std_m", "rho_std_kgm3", "q_h_m", "q_rho_kgm3", "q_fric_bar"):
             check_positive(name, getattr(self, name))
+        check_real("fric_std_rel", self.fric_std_rel, lo=0.0, unit="(0 keeps the friction fixed)")
         check_real("plant_sigma_q_lpm", self.plant_sigma_q_lpm, lo=0.0, unit="l/min")
         check_real("plant_sigma_rho_kgm3", self.plant_sigma_rho_kgm3, lo=0.0, unit="kg/m^3/sqrt(s)")
         check_real("bhp_delay_s", self.bhp_delay_s, lo=0.0, hi=3600.0, unit="s")
@@ -171,19 +188,52 @@ class StudyConfig:
             bhp_min_flow=units.lpm_to_m3s(self.bhp_min_flow_lpm),
             pout_outages=tuple(map(tuple, self.pout_outages_s)), bhp_outages=tuple(map(tuple, self.bhp_outages_s)))
 
-    def estimator(self, model):
-        """The augmented EKF with this study's initial estimate and tuning."""
+    def _fit(self):
+        """The friction fits of the high-fidelity well (the ``friction`` chapter's numbers)."""
+        from .frictionfit import DEFAULT_BREAKPOINTS_LPM, fit_family
+        bp = DEFAULT_BREAKPOINTS_LPM if self.pwl_breakpoints_lpm is None else self.pwl_breakpoints_lpm
+        return fit_family(self.system, breakpoints_lpm=bp)
+
+    def _ekf(self, model, theta0, fric_bar):
+        """One augmented EKF; friction std and noise are in bar at Q_REF (0 = a known, fixed friction)."""
         fr = model.friction
         est = self.initial_estimate().check_against(model.well)
-        theta0 = fr.from_linear(est.F_a)
-        fric_std_bar = self.fric_std_rel * units.pa_to_bar(est.F_a * Q_REF)
-        # friction std/noise are given in bar at Q_REF; convert to each parameter's size
+        fixed = self.fric_std_rel == 0.0
         x0 = np.r_[est.h, est.rho_a, theta0]
-        P0_std = np.r_[self.h_std_m, self.rho_std_kgm3, fric_std_bar * fr.scale]
-        q_std = np.r_[self.q_h_m, self.q_rho_kgm3, self.q_fric_bar * fr.scale]
+        P0_std = np.r_[self.h_std_m, self.rho_std_kgm3, self.fric_std_rel * fric_bar * fr.scale]
+        q_std = np.r_[self.q_h_m, self.q_rho_kgm3, (0.0 if fixed else self.q_fric_bar) * fr.scale]
         sc = self.sensors()
         return AugmentedEKF(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp,
                             dt=self.dt_s, scaled=self.scaled)
+
+    def estimator(self, model, q0):
+        """The estimator of this study, started at main-pump flow ``q0`` (m^3/s).
+
+        ``estimator = "ekf"``: one augmented EKF (chapter 5). ``"switched"``: a
+        :class:`~mpdlib.switched.SwitchedEKF` of linear-friction filters, one per
+        band between ``switch_edges_lpm``. ``friction_init = "table"`` starts the
+        friction from the thesis's F_a (tables 6.2/6.3); ``"fit"`` from the fit
+        of this friction model to the high-fidelity well's friction curve.
+        """
+        est = self.initial_estimate()
+        fric_bar = units.pa_to_bar(est.F_a * Q_REF)  # the friction's size at Q_REF, for its std
+        if self.estimator_kind == "switched":
+            edges = units.lpm_to_m3s(np.asarray(self.switch_edges_lpm, float))
+            filters = []
+            fit = self._fit()["samples"] if self.friction_init == "fit" else None
+            for lo, hi in zip(np.r_[0.0, edges], np.r_[edges, np.inf]):
+                if fit is None:
+                    fa = est.F_a
+                else:  # the effective linear friction at the band's middle flow
+                    qm = units.m3s_to_lpm(0.5 * (lo + min(hi, 2 * lo if np.isinf(hi) else hi)))
+                    fa = units.bar_to_pa(np.interp(qm, fit["q_lpm"], fit["friction_bar"])) / units.lpm_to_m3s(qm)
+                filters.append(self._ekf(model, np.array([fa]), fric_bar))
+            return SwitchedEKF(filters, edges, q0)
+        if self.friction_init == "fit":
+            theta0 = np.asarray(self._fit()["fits"][self.friction]["theta"])
+        else:
+            theta0 = model.friction.from_linear(est.F_a)
+        return self._ekf(model, theta0, fric_bar)
 
 
 @dataclass
@@ -224,7 +274,7 @@ def run_study(**params):
     profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
     fr = cfg.friction_model()
     model = SimplifiedModel(cfg.system, well, fr)
-    ekf = cfg.estimator(model)
+    ekf = cfg.estimator(model, profile.at(0.0)[0])
     seq = np.random.SeedSequence(cfg.seed).spawn(2)
     plant = _plant(cfg, well, np.random.default_rng(seq[0]))
     tel = Telemetry(cfg.sensors(), cfg.dt_s, np.random.default_rng(seq[1]))
@@ -238,6 +288,7 @@ def run_study(**params):
             "bhp_meas_bar bhp_meas_stamp_s").split()
     tab = {c: np.full(n, np.nan) for c in cols}
     thetas = np.full((n, fr.n), np.nan)
+    active = np.zeros(n)
     g_ref = fr.grad(Q_REF)
     for k in range(n):
         t = k * cfg.dt_s
@@ -270,14 +321,25 @@ def run_study(**params):
         for c, v in row.items():
             tab[c][k] = v
         thetas[k] = x[2:]
+        if isinstance(ekf, SwitchedEKF):
+            active[k] = ekf.active
     for i, name in enumerate(fr.names):
         tab[f"theta_{name}_est"] = thetas[:, i]
+    if isinstance(ekf, SwitchedEKF):
+        tab["active_filter"] = active
+        for i, f in enumerate(ekf.filters):
+            tab[f"fa_band{i}_est"] = np.full(n, f.x_phys[2])  # final value of each band's factor
     if cfg.plant == "wellsim":
         # no friction "truth" at 1000 l/min in the well: leave it NaN rather than invent one
         tab["fqref_true_bar"][:] = np.nan
-    metrics = estimation_metrics(tab)
+    windows = [("pout", *w) for w in cfg.pout_outages_s] + [("bhp", *w) for w in cfg.bhp_outages_s]
+    metrics = estimation_metrics(tab, windows=windows)
     metrics["n_rollbacks"] = fusion.rollbacks
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
+    if isinstance(ekf, SwitchedEKF):
+        metrics["n_switches"] = ekf.switches
+        metrics["fa_bands_final"] = [float(f.x_phys[2]) for f in ekf.filters]
+        metrics["fa_bands_std_final"] = [float(np.sqrt(f.P_phys[2, 2])) for f in ekf.filters]
     return StudyResult(tab, metrics, asdict(cfg))
 
 

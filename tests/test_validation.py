@@ -71,7 +71,7 @@ CASES = [
     ("study unknown name", lambda: StudyConfig.from_params(bogus=1), rx("unknown study parameter name(s) ['bogus']", "known names are [")),
     ("run_study unknown name", lambda: run_study(h_est=2100.0), rx("unknown study parameter name(s) ['h_est']", "'h_est_m'")),
     ("unknown system", lambda: _short(system="mpd"), rx("system = 'mpd' is not allowed; choose one of ['agr', 'ors']")),
-    ("unknown plant", lambda: _short(plant="wemod"), rx("plant = 'wemod' is not allowed; choose one of ['design']")),
+    ("unknown plant", lambda: _short(plant="wemod"), rx("plant = 'wemod' is not allowed; choose one of ['design', 'wellsim']")),
     ("unknown friction", lambda: _short(friction="cubic"), rx("friction = 'cubic' is not allowed; choose one of [", "'piecewise'")),
     ("unknown flow_profile", lambda: _short(flow_profile="trip"), rx("flow_profile = 'trip' is not allowed; choose one of [", "'nominal'")),
     ("unknown fusion", lambda: _short(fusion="smooth"), rx("fusion = 'smooth' is not allowed; choose one of ['drop', 'fresh', 'rollback']")),
