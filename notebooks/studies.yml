@@ -31,3 +31,70 @@ chapters:
     notebook: pressure-drop.md
     parameters: {}
     smoke: {n_cells: 40}
+  continuous-agr:
+    title: "AGR against the high-fidelity well, continuous BHP (thesis 7.1)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  continuous-ors:
+    title: "ORS against the high-fidelity well, continuous BHP (thesis 7.1)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: nominal}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  delayed-wellsim-agr:
+    title: "AGR against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.1)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  delayed-wellsim-ors:
+    title: "ORS against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.3)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  piecewise-friction-agr:
+    title: "AGR with the fitted piecewise-linear friction held fixed (thesis figure 7.7)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 friction: piecewise, pwl_breakpoints_lpm: [0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
+                 friction_init: fit, fric_std_rel: 0.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  missing-bhp-agr:
+    title: "AGR with BHP absent below 400 l/min (thesis figure 7.8)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 bhp_min_flow_lpm: 400.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  high-flow-wellsim-agr:
+    title: "AGR on the higher-flow profile (thesis 7.2.2, figures 7.9-7.10)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  high-flow-wellsim-ors:
+    title: "ORS on the higher-flow profile (thesis 7.2.3, figures 7.13-7.14)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  outage-pout-ors:
+    title: "ORS with p_out absent 1000-1300 s and 2000-2300 s (thesis figure 7.15)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 pout_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]]}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  outage-bhp-ors:
+    title: "ORS with BHP absent 1000-1300 s and 2000-2300 s (thesis figure 7.16)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]]}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  long-outage-ors:
+    title: "ORS with BHP absent 1000-2800 s at several flow levels (thesis figure 7.17)"
+    notebook: estimation.md
+    parameters: {system: ors, plant: wellsim, flow_profile: levels, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 bhp_outages_s: [[1000.0, 2800.0]]}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  switched-filters-agr:
+    title: "AGR with switched filters, one per band of q_in (thesis 7.3)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 estimator_kind: switched, switch_edges_lpm: [400.0, 1100.0], friction_init: fit}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
