@@ -21,6 +21,11 @@ chapters:
     notebook: estimation.md
     parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
     smoke: {t_end_s: 300.0}
+  well-model:
+    title: "The high-fidelity well: equations, calibration, verification"
+    notebook: well-model.md
+    parameters: {}
+    smoke: {t_end_s: 300.0}
   friction:
     title: "Friction of the high-fidelity well and its fits (thesis chapter 4)"
     notebook: friction.md

@@ -233,8 +233,11 @@ def test_book_builds_offline(tmp_path):
         smoke = " ".join(f"{k}={v}" for k, v in S.SMOKE_OVERRIDES[cid].items())
         return cid, run_chapter(cid, tmp_path, "--params", smoke)
 
+    # chapters that read other chapters' results (`after:`) run once those are done
+    first = [c for c in chapters if not chapters[c].get("after")]
+    later = [c for c in chapters if chapters[c].get("after")]
     with ThreadPoolExecutor(max_workers=max(2, min(4, os.cpu_count() or 2))) as pool:
-        for cid, r in pool.map(execute, chapters):
+        for cid, r in list(pool.map(execute, first)) + [execute(c) for c in later]:
             assert r.returncode == 0, f"chapter {cid} failed:\n{r.stdout}\n{r.stderr}"
 
     r = run([JUPYTER_BOOK, "build", book, "--all", "-W", "-n", "--keep-going"])

@@ -79,12 +79,15 @@ def load_studies(path: Path) -> dict[str, dict]:
             raise StudiesError(f"{path}: chapter id {cid!r} clashes with a static page")
         if not isinstance(entry, dict):
             raise StudiesError(f"{path}: chapter {cid!r}: entry must be a mapping")
-        unknown = set(entry) - {"title", "notebook", "parameters", "smoke"}
+        unknown = set(entry) - {"title", "notebook", "parameters", "smoke", "after"}
         if unknown:
             raise StudiesError(
                 f"{path}: chapter {cid!r}: unknown key(s) {sorted(unknown)}; "
-                "allowed: title, notebook, parameters, smoke"
+                "allowed: title, notebook, parameters, smoke, after"
             )
+        after = entry.get("after") or []
+        if not isinstance(after, list) or not all(isinstance(a, str) for a in after):
+            raise StudiesError(f"{path}: chapter {cid!r}: 'after:' must be a list of chapter ids")
         if not entry.get("notebook"):
             raise StudiesError(f"{path}: chapter {cid!r}: 'notebook:' is required")
         params = entry.get("parameters") or {}
@@ -98,9 +101,16 @@ def load_studies(path: Path) -> dict[str, dict]:
             "notebook": str(entry["notebook"]),
             "parameters": {str(k): v for k, v in params.items()},
         }
+        if after:  # chapters whose results this one reads: executed first, and a change re-runs it
+            chapters[cid]["after"] = list(after)
         SMOKE_OVERRIDES[cid] = {str(k): v for k, v in smoke.items()}
     if not chapters:
         raise StudiesError(f"{path}: no chapters")
+    ids = list(chapters)
+    for cid, entry in chapters.items():
+        for a in entry.get("after", []):
+            if a not in chapters or ids.index(a) >= ids.index(cid):
+                raise StudiesError(f"{path}: chapter {cid!r}: 'after: {a}' must name a chapter listed before it")
     return chapters
 
 
@@ -199,8 +209,9 @@ def chapters_mk(chapters: dict, studies: Path, notebooks_dir: Path, book_dir: Pa
         target = make_escape(rel(book_dir / f"{cid}.ipynb"))
         source = make_escape(rel(notebooks_dir / entry["notebook"]))
         stamp = make_escape(rel(build_dir / "entries" / f"{cid}.json"))
+        deps = "".join(" " + make_escape(rel(book_dir / f"{a}.ipynb")) for a in entry.get("after", []))
         lines += [
-            f"{target}: {source} {stamp} $(MPDLIB_DEPS) | $(VENV_STAMP)",
+            f"{target}: {source} {stamp}{deps} $(MPDLIB_DEPS) | $(VENV_STAMP)",
             f"\t$(PY) tools/run_chapter.py {cid}",
             "",
         ]
