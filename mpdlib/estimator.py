@@ -10,7 +10,9 @@ Discretisation (appendix A.1): forward Euler over the filter step ``dt``::
     P_k^+ = (I - K H) P^- (I - K H)^T + K R K^T            (Joseph form of A.25)
 
 For the models of chapter 3 the dynamics are linear (``df/dx = 0``), so Euler is
-exact under zero-order-hold flows. The Joseph update is filterpy's own; after each
+exact under zero-order-hold flows. A model that provides ``fd(x, u, dt)`` and
+``Fd(x, u, dt)`` (:class:`~mpdlib.compressible.CompressibleModel`, whose bit-flow
+lag Euler would integrate poorly) is stepped with its own exact discretisation. The Joseph update is filterpy's own; after each
 step ``P`` is also symmetrised, ``P <- (P + P^T)/2``.
 
 State scaling
@@ -65,7 +67,10 @@ class AugmentedEKF(ExtendedKalmanFilter):
                 check_real(f"{name}[{i}]", float(vi), lo=lo, lo_open=lo_open)
         scale = np.ones(n)
         if scaled:
-            scale[2:] = model.friction.scale
+            nf = model.friction.n
+            scale[2:2 + nf] = model.friction.scale
+            # states after the friction parameters (e.g. q_bit of CompressibleModel) bring their own scale
+            scale[2 + nf:] = getattr(model, "extra_scale", np.ones(n - 2 - nf))
         self.scale = scale
         self.x = (np.asarray(x0, dtype=float) / scale).reshape(n, 1)
         self.P = np.diag((np.asarray(P0_std, dtype=float) / scale) ** 2)
@@ -96,13 +101,19 @@ class AugmentedEKF(ExtendedKalmanFilter):
     # --- propagation (A.19, A.21) -----------------------------------------
     def predict_x(self, u=0):
         """Euler step of the augmented model, eq. A.21 / 5.1 (in scaled coordinates)."""
+        if hasattr(self.model, "fd"):  # the model's own (exact) discretisation
+            self.x = (self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
+            return
         dx = self.model.f(self.x_phys, u) / self.scale
         self.x = self.x + self.dt * dx.reshape(-1, 1)
 
     def predict(self, u=0):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``."""
-        J = self.model.dfdx(self.x_phys, u) * np.outer(1.0 / self.scale, self.scale)
-        self.F = np.eye(self.dim_x) + self.dt * J
+        S = np.outer(1.0 / self.scale, self.scale)  # chain rule to the scaled state
+        if hasattr(self.model, "Fd"):
+            self.F = self.model.Fd(self.x_phys, u, self.dt) * S
+        else:
+            self.F = np.eye(self.dim_x) + self.dt * (self.model.dfdx(self.x_phys, u) * S)
         super().predict(u)
         self.P = 0.5 * (self.P + self.P.T)
         self.P_prior = self.P.copy()

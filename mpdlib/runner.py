@@ -37,6 +37,7 @@ from .validate import check_choice, check_int, check_positive, check_real, rejec
 
 PLANTS = ("design", "wellsim")
 ESTIMATORS = ("ekf", "switched")
+DESIGN_MODELS = ("incompressible", "compressible")
 
 
 @dataclass
@@ -68,6 +69,10 @@ class StudyConfig:
     q_max_lpm: float = 2000.0
     # estimator
     estimator_kind: str = "ekf"
+    design_model: str = "incompressible"
+    model_beta_pa: float = None
+    model_alpha_per_k: float = None
+    model_tau_s: float = None
     switch_edges_lpm: list = field(default_factory=lambda: [400.0, 1100.0])
     friction: str = "linear"
     friction_init: str = "table"
@@ -107,6 +112,16 @@ class StudyConfig:
         check_choice("friction", self.friction, FRICTION_MODELS)
         check_choice("estimator_kind", self.estimator_kind, ESTIMATORS)
         check_choice("friction_init", self.friction_init, ("table", "fit"))
+        check_choice("design_model", self.design_model, DESIGN_MODELS)
+        if self.design_model == "compressible" and self.estimator_kind == "switched":
+            raise ValueError("design_model = 'compressible' is not combined with estimator_kind = 'switched'; "
+                             "allowed: estimator_kind = 'ekf'")
+        if self.model_beta_pa is not None:
+            check_real("model_beta_pa", self.model_beta_pa, lo=1e8, unit="Pa")
+        if self.model_alpha_per_k is not None:
+            check_real("model_alpha_per_k", self.model_alpha_per_k, lo=0.0, hi=5e-3, unit="1/K")
+        if self.model_tau_s is not None:
+            check_real("model_tau_s", self.model_tau_s, lo=0.0, lo_open=True, unit="s")
         if self.estimator_kind == "switched":
             if self.friction != "linear":
                 raise ValueError(f"friction = {self.friction!r}: the switched bank uses linear friction per band; "
@@ -194,7 +209,27 @@ class StudyConfig:
         bp = DEFAULT_BREAKPOINTS_LPM if self.pwl_breakpoints_lpm is None else self.pwl_breakpoints_lpm
         return fit_family(self.system, breakpoints_lpm=bp)
 
-    def _ekf(self, model, theta0, fric_bar):
+    def design(self, well):
+        """The estimator's design model: eqs 3.2-3.7, or :class:`~mpdlib.compressible.CompressibleModel`.
+
+        The compressible model's bulk modulus and thermal expansion default to the
+        high-fidelity mud's (known from the mud's lab data), or to 2 GPa and no
+        temperature effect against the design plant.
+        """
+        fr = self.friction_model()
+        if self.design_model == "incompressible":
+            return SimplifiedModel(self.system, well, fr)
+        from .compressible import DEFAULT_BETA, CompressibleModel
+        beta, alpha = DEFAULT_BETA, 0.0
+        if self.plant == "wellsim":
+            from .wellsim import get_mud
+            mud = get_mud(self.system)
+            beta, alpha = mud.beta, mud.alpha
+        beta = beta if self.model_beta_pa is None else self.model_beta_pa
+        alpha = alpha if self.model_alpha_per_k is None else self.model_alpha_per_k
+        return CompressibleModel(self.system, well, fr, beta=beta, tau=self.model_tau_s, alpha=alpha)
+
+    def _ekf(self, model, theta0, fric_bar, q0):
         """One augmented EKF; friction std and noise are in bar at Q_REF (0 = a known, fixed friction)."""
         fr = model.friction
         est = self.initial_estimate().check_against(model.well)
@@ -202,6 +237,10 @@ class StudyConfig:
         x0 = np.r_[est.h, est.rho_a, theta0]
         P0_std = np.r_[self.h_std_m, self.rho_std_kgm3, self.fric_std_rel * fric_bar * fr.scale]
         q_std = np.r_[self.q_h_m, self.q_rho_kgm3, (0.0 if fixed else self.q_fric_bar) * fr.scale]
+        if hasattr(model, "i_qbit"):  # compressible: rho_a is the pit density, plus the bit-flow state
+            from .compressible import Q_BIT_NOISE, Q_BIT_STD
+            x0 = model.x0(est.h, model.reference_density(est.h, est.rho_a), theta0, q0)
+            P0_std, q_std = model.extend(P0_std, Q_BIT_STD), model.extend(q_std, Q_BIT_NOISE)
         sc = self.sensors()
         return AugmentedEKF(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp,
                             dt=self.dt_s, scaled=self.scaled)
@@ -227,13 +266,13 @@ class StudyConfig:
                 else:  # the effective linear friction at the band's middle flow
                     qm = units.m3s_to_lpm(0.5 * (lo + min(hi, 2 * lo if np.isinf(hi) else hi)))
                     fa = units.bar_to_pa(np.interp(qm, fit["q_lpm"], fit["friction_bar"])) / units.lpm_to_m3s(qm)
-                filters.append(self._ekf(model, np.array([fa]), fric_bar))
+                filters.append(self._ekf(model, np.array([fa]), fric_bar, q0))
             return SwitchedEKF(filters, edges, q0)
         if self.friction_init == "fit":
             theta0 = np.asarray(self._fit()["fits"][self.friction]["theta"])
         else:
             theta0 = model.friction.from_linear(est.F_a)
-        return self._ekf(model, theta0, fric_bar)
+        return self._ekf(model, theta0, fric_bar, q0)
 
 
 @dataclass
@@ -273,7 +312,10 @@ def run_study(**params):
     well = cfg.well()
     profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
     fr = cfg.friction_model()
-    model = SimplifiedModel(cfg.system, well, fr)
+    model = cfg.design(well)
+    simple = SimplifiedModel(cfg.system, well, fr)  # for the plant's friction "truth"
+    nf = fr.n
+    i_q = getattr(model, "i_qbit", None)
     ekf = cfg.estimator(model, profile.at(0.0)[0])
     seq = np.random.SeedSequence(cfg.seed).spawn(2)
     plant = _plant(cfg, well, np.random.default_rng(seq[0]))
@@ -289,6 +331,7 @@ def run_study(**params):
     tab = {c: np.full(n, np.nan) for c in cols}
     thetas = np.full((n, fr.n), np.nan)
     active = np.zeros(n)
+    qbit_est = np.full(n, np.nan)
     g_ref = fr.grad(Q_REF)
     for k in range(n):
         t = k * cfg.dt_s
@@ -298,17 +341,20 @@ def run_study(**params):
         z_pout, arrivals = tel.sample(k, out["p_out"], out["bhp"], u[0])
         fusion.step(u, z_pout, arrivals)
         x, P = ekf.x_phys, ekf.P_phys
+        th = x[2:2 + nf]
+        q_f = u[0] if i_q is None else x[i_q]  # the flow the friction sees
         Hb = model.H_bhp(x, u[0])
         row = {
             "t_s": t, "q_in_lpm": units.m3s_to_lpm(u[0]), "q_out_lpm": units.m3s_to_lpm(u[1]),
             "q_fill_lpm": units.m3s_to_lpm(u[2]),
             "h_true_m": out["h"], "h_est_m": x[0], "h_std_m": math.sqrt(P[0, 0]),
-            "rho_true_kgm3": out["rho_a"], "rho_est_kgm3": x[1], "rho_std_kgm3": math.sqrt(P[1, 1]),
-            "fric_true_bar": units.pa_to_bar(_true_friction(model, out)),
-            "fric_est_bar": units.pa_to_bar(fr.value(u[0], x[2:])),
+            "rho_true_kgm3": out["rho_a"],
+            "rho_est_kgm3": x[1] if i_q is None else model.mean_density(x), "rho_std_kgm3": math.sqrt(P[1, 1]),
+            "fric_true_bar": units.pa_to_bar(_true_friction(simple, out)),
+            "fric_est_bar": units.pa_to_bar(fr.value(q_f, th)),
             "fqref_true_bar": units.pa_to_bar(out["theta"][0] * Q_REF) if "theta" in out else np.nan,
-            "fqref_est_bar": units.pa_to_bar(fr.value(Q_REF, x[2:])),
-            "fqref_std_bar": units.pa_to_bar(math.sqrt(g_ref @ P[2:, 2:] @ g_ref)),
+            "fqref_est_bar": units.pa_to_bar(fr.value(Q_REF, th)),
+            "fqref_std_bar": units.pa_to_bar(math.sqrt(g_ref @ P[2:2 + nf, 2:2 + nf] @ g_ref)),
             "pout_true_bar": units.pa_to_bar(out["p_out"]), "pout_est_bar": units.pa_to_bar(model.p_out(x)),
             "bhp_true_bar": units.pa_to_bar(out["bhp"]), "bhp_est_bar": units.pa_to_bar(model.bhp(x, u[0])),
             "bhp_std_bar": units.pa_to_bar(math.sqrt(Hb @ P @ Hb)),
@@ -320,11 +366,15 @@ def run_study(**params):
             row["bhp_meas_bar"], row["bhp_meas_stamp_s"] = units.pa_to_bar(z), stamp * cfg.dt_s
         for c, v in row.items():
             tab[c][k] = v
-        thetas[k] = x[2:]
+        thetas[k] = th
+        if i_q is not None:
+            qbit_est[k] = x[i_q]
         if isinstance(ekf, SwitchedEKF):
             active[k] = ekf.active
     for i, name in enumerate(fr.names):
         tab[f"theta_{name}_est"] = thetas[:, i]
+    if i_q is not None:
+        tab["q_bit_est_lpm"] = units.m3s_to_lpm(qbit_est)
     if isinstance(ekf, SwitchedEKF):
         tab["active_filter"] = active
         for i, f in enumerate(ekf.filters):

@@ -103,3 +103,9 @@ chapters:
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  estimator_kind: switched, switch_edges_lpm: [400.0, 1100.0], friction_init: fit}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  compressible-agr:
+    title: "AGR with a compressible design model in the filter (assignment item 2)"
+    notebook: estimation.md
+    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+                 design_model: compressible}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}

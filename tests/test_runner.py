@@ -301,3 +301,17 @@ def test_wellsim_plant_runs_through_the_same_runner():
 def test_wellsim_plant_refuses_bad_cell_count():
     with pytest.raises(ValueError, match=r"wellsim_cells = 2 is out of range; allowed range \[4, 5000\]"):
         StudyConfig(plant="wellsim", wellsim_cells=2)
+
+
+def test_compressible_design_model_through_the_runner():
+    """design_model="compressible" runs end to end; its bit-flow state follows the pump."""
+    r = run_study(plant="wellsim", design_model="compressible", t_end_s=400.0, wellsim_cells=40)
+    t = r.table
+    assert np.all(np.isfinite(t["q_bit_est_lpm"]))
+    # after the q_out step the main pump holds 1000 l/min: the estimated bit flow is there too
+    assert abs(t["q_bit_est_lpm"][150] - 1000.0) < 20.0
+    assert r.metrics["bhp_rmse_steady_bar"] < 0.5
+    with pytest.raises(ValueError, match=r"design_model = 'compressible' is not combined"):
+        StudyConfig(design_model="compressible", estimator_kind="switched")
+    with pytest.raises(ValueError, match=r"model_beta_pa = 1e\+06 Pa is out of range"):
+        StudyConfig(design_model="compressible", model_beta_pa=1e6)
