@@ -109,3 +109,23 @@ chapters:
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  design_model: compressible}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  control-tracking-agr:
+    title: "AGR set-point tracking with PI control on measured and estimated BHP (thesis 8.1)"
+    notebook: control.md
+    parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  control-tracking-ors:
+    title: "ORS set-point tracking with extraction and fill pump (thesis 8.2)"
+    notebook: control.md
+    parameters: {system: ors, scenario: tracking, step_every_measured_s: 500.0, step_every_estimated_s: 800.0}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  control-connection-ors:
+    title: "ORS pipe connection under PI control, with and without friction feed-forward (thesis 8.2)"
+    notebook: control.md
+    parameters: {system: ors, scenario: connection, feedforward_compare: true}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  control-summary:
+    title: "Control summary: KPIs of every closed-loop run and the thesis's claims"
+    notebook: control-summary.md
+    parameters: {}
+    after: [control-tracking-agr, control-tracking-ors, control-connection-ors]
