@@ -20,9 +20,11 @@ Control law, positional form, at sample ``k`` (``t_k = k Ts``)::
     hi_k     = min(u_max, u_{k-1} + rate_max Ts)
     u_k      = min(max(v_k, lo_k), hi_k)                   (u, applied)
     I_{k+1}  = I_k + g_k Kp Ts/Ti e_k + Ts/Tt d_k          (back-calculation)
+    I_{k+1}  = I_k + (0 if push_k else 1) Kp Ts/Ti e_k     (clamping)
+    I_{k+1}  = I_k + Kp Ts/Ti e_k                          (none)
 
 with the bias ``b_k`` (``u0`` unless given per step), the feed-forward
-``f_k`` and the back-calculation signal ``d_k`` and gate ``g_k`` defined in
+``f_k``, and the back-calculation signal ``d_k``, gate ``g_k`` and test ``push_k`` defined in
 :class:`PIController`. ``u_k`` is held over ``[t_k, t_{k+1})`` (zero-order
 hold). Clipping to ``[u_min, u_max]`` and then to the rate window equals
 clipping once to ``[lo_k, hi_k]``, which is never empty because ``u_{k-1}``
@@ -182,9 +184,10 @@ class PIController:
     by the slow integral action (time ``Ti``); with ``Tt = Ti`` the tracking
     is as slow as the windup it should undo. ``Ti/2`` halves the
     cancellation and still tracks twice as fast as the integrator winds.
-    Measured (first-order plant of ``tests/test_controller.py``, and an AGR
-    riser-level loop, ``Ti = 1202`` s, ``Ts = 1`` s, pinned at the 2000 l/min
-    limit by a 10 bar friction loss): ``Ti/2`` gives 1-16 % less IAE after
+    Measured in scratch runs (the first-order plant of
+    ``tests/test_controller.py``, and an AGR riser-level integrator,
+    ``Ti = 1202`` s, ``Ts = 1`` s, pinned at the 2000 l/min limit by a
+    10 bar friction loss): ``Ti/2`` gives 1-16 % less IAE after
     saturation than ``sqrt(Ti Ts)``, at the price of a 6 % undershoot after
     an unreachable set point; ``Tt = Ti`` overshoots the riser loop by
     0.8 bar. The floor ``Ts`` keeps ``Ts/Tt <= 1``, so the
