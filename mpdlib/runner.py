@@ -36,7 +36,7 @@ from .switched import SwitchedEKF
 from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
 
 PLANTS = ("design", "wellsim")
-ESTIMATORS = ("ekf", "switched")
+ESTIMATORS = ("ekf", "switched", "ukf")
 DESIGN_MODELS = ("incompressible", "compressible")
 
 
@@ -242,8 +242,10 @@ class StudyConfig:
             x0 = model.x0(est.h, model.reference_density(est.h, est.rho_a), theta0, q0)
             P0_std, q_std = model.extend(P0_std, Q_BIT_STD), model.extend(q_std, Q_BIT_NOISE)
         sc = self.sensors()
-        return AugmentedEKF(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp,
-                            dt=self.dt_s, scaled=self.scaled)
+        cls = AugmentedEKF
+        if self.estimator_kind == "ukf":
+            from .ukf import AugmentedUKF as cls
+        return cls(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp, dt=self.dt_s, scaled=self.scaled)
 
     def estimator(self, model, q0):
         """The estimator of this study, started at main-pump flow ``q0`` (m^3/s).
