@@ -129,3 +129,9 @@ chapters:
     notebook: control-summary.md
     parameters: {}
     after: [control-tracking-agr, control-tracking-ors, control-connection-ors]
+  claims:
+    title: "Claims ledger: the thesis's results against ours"
+    notebook: claims.md
+    parameters: {}
+    smoke: {allow_missing: true}
+    after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, delayed-wellsim-agr, piecewise-friction-agr, long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors, friction]

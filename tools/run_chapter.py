@@ -33,6 +33,7 @@ import json
 import os
 import re
 import shlex
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -170,6 +171,62 @@ def check_names(requested: dict, allowed: dict, origin: str, cid: str) -> None:
         )
 
 
+def _git(*args: str) -> str:
+    try:
+        return subprocess.run(["git", *args], cwd=S.REPO, capture_output=True, text=True,
+                              timeout=20).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, seconds: float,
+                        book_dir: Path, seed=None) -> str:
+    """The provenance box of a chapter: parameters, seed, code version, packages, time, downloads."""
+    from importlib import metadata
+
+    commit = _git("rev-parse", "--short", "HEAD") or "unknown"
+    dirty = _git("status", "--porcelain", "--", "mpdlib", "notebooks", "tools")
+    state = "with uncommitted changes" if dirty else "clean"
+    pk = []
+    for name in ("mpdlib", "numpy", "scipy", "filterpy", "matplotlib", "papermill", "jupyter-book", "jupytext"):
+        try:
+            pk.append(f"{name} {metadata.version(name)}")
+        except metadata.PackageNotFoundError:
+            pass
+    pk.append(f"python {sys.version.split()[0]}")
+    shown = {k: v for k, v in params.items() if k not in ("out_dir", "chapter_id")}
+    lines = [
+        ":::{admonition} Provenance",
+        ":class: tip",
+        f"- **chapter** `{cid}`, notebook `notebooks/{source.name}`, executed "
+        f"{_dt.datetime.now().strftime('%Y-%m-%d %H:%M:%S')} in {seconds:.1f} s",
+        "- **parameters** " + ("from the studies entry" if not overrides else
+                               "from the studies entry, with overrides "
+                               + ", ".join(f"`{k}={v!r}`" for k, v in overrides.items()))
+        + (": " + ", ".join(f"`{k}={v!r}`" for k, v in shown.items()) if shown else
+           " (the notebook's defaults)") + "; the box below lists every parameter",
+        f"- **seed** `{seed}`" if seed is not None else "- **seed** none (a deterministic chapter)",
+        f"- **code** mpdlib commit `{commit}` ({state})",
+        "- **packages** " + ", ".join(pk),
+    ]
+    files = [f for f in (f"{cid}.results.csv", f"{cid}.metrics.json") if (book_dir / f).is_file()]
+    if files:
+        lines.append("- **download** " + ", ".join(f"{{download}}`{f} <{f}>`" for f in files))
+    lines.append(":::")
+    return "\n".join(lines)
+
+
+def add_provenance(path: Path, text: str) -> None:
+    """Insert the provenance box after the chapter's title cell."""
+    import nbformat
+
+    nb = nbformat.read(str(path), as_version=4)
+    cell = nbformat.v4.new_markdown_cell(text)
+    first = next((i for i, c in enumerate(nb.cells) if c.cell_type == "markdown"), -1)
+    nb.cells.insert(first + 1, cell)
+    nbformat.write(nb, str(path))
+
+
 def hide_injected_cell(path: Path) -> None:
     """Tag papermill's injected-parameters cell ``remove-cell``: the page shows its own box."""
     import nbformat
@@ -265,6 +322,8 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         return 1
     seconds = time.perf_counter() - t0
     hide_injected_cell(tmp)
+    seed = params.get("seed", allowed.get("seed"))  # the studies value, else the notebook's default
+    add_provenance(tmp, provenance_markdown(cid, source, params, overrides, seconds, book_dir, seed))
     os.replace(tmp, target)
     if overrides:
         # not the studies-file result: make must re-run it on the next `make book`

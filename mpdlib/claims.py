@@ -1,0 +1,246 @@
+"""The claims ledger: every claim of the thesis against our measured number.
+
+Each :class:`Claim` names the thesis section, says the claim in one line, and
+has a function that reads the chapters' metrics files (``<id>.metrics.json``,
+as written by the chapters) and returns our number, a verdict and one sentence
+of why. Nothing here is typed in: a claim whose input is missing raises
+:class:`MissingInput`, so the ledger can never show a stale or invented number.
+
+Verdicts: ``confirmed`` (our number says the same), ``differs`` (same direction,
+clearly different size or condition), ``contradicted`` (our number says the
+opposite).
+"""
+
+import json
+import math
+import os
+from dataclasses import dataclass
+
+
+class MissingInput(KeyError):
+    """A metric a claim needs is not in the chapters' metrics files."""
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One thesis claim: section, one-line text, the chapters it reads and its evaluator."""
+
+    section: str
+    text: str
+    chapters: tuple
+    evaluate: object  # callable(dict chapter -> metrics) -> (number, verdict, why)
+
+
+def get(metrics, chapter, *path):
+    """``metrics[chapter][path...]``, or :class:`MissingInput` naming what is missing."""
+    node = metrics.get(chapter)
+    if node is None:
+        raise MissingInput(f"chapter {chapter!r}: no metrics file")
+    for key in path:
+        if not isinstance(node, dict) or key not in node:
+            raise MissingInput(f"chapter {chapter!r}: metric {'/'.join(map(str, path))!r} is missing")
+        node = node[key]
+    if node is None or (isinstance(node, float) and not math.isfinite(node)):
+        raise MissingInput(f"chapter {chapter!r}: metric {'/'.join(map(str, path))!r} is not a number")
+    return node
+
+
+def load_metrics(book_dir, chapters):
+    """Read ``<id>.metrics.json`` of each chapter from ``book_dir``: {chapter: metrics dict}."""
+    out = {}
+    for c in chapters:
+        path = os.path.join(book_dir, f"{c}.metrics.json")
+        if os.path.isfile(path):
+            with open(path) as fh:
+                out[c] = json.load(fh)["metrics"]
+    return out
+
+
+def _fa_normal(m):
+    err = get(m, "nominal-agr", "fqref_err_final_rel")
+    sd = get(m, "nominal-agr", "fqref_std_final_bar") / get(m, "nominal-agr", "fqref_true_final_bar")
+    tiny = get(m, "nominal-agr", "variants", "σ₀(friction) = 0.1 %", "fqref_err_final_rel")
+    ok = abs(err) < 0.05 and sd < 0.05
+    return (f"friction at 1000 l/min ends {100 * err:+.2f} % off (σ {100 * sd:.2f} %); with σ₀ = 0.1 %: "
+            f"{100 * tiny:+.1f} %", "contradicted" if ok else "confirmed",
+            "The flow changes of the profile excite F_a; an initial covariance too small for F_a's size "
+            "freezes it, which reproduces the thesis's result." if ok else
+            "F_a did not converge in our run either.")
+
+
+def _fa_high(m):
+    sd_hi = get(m, "high-flow-agr", "fqref_std_final_bar")
+    sd_no = get(m, "nominal-agr", "fqref_std_final_bar")
+    return (f"σ of the friction at 1000 l/min: {sd_hi:.4f} bar at ×20 flow, {sd_no:.4f} bar at normal flow",
+            "differs", "It converges at high flow, faster, but also at normal flow: high flow is not needed.")
+
+
+def _h_rho(m):
+    vals = [(c, get(m, c, "h_err_final_m"), get(m, c, "rho_err_final_kgm3")) for c in ("nominal-agr", "nominal-ors")]
+    ok = all(abs(h) < 0.5 and abs(r) < 0.5 for _, h, r in vals)
+    return ("; ".join(f"{c.split('-')[1].upper()}: h {h:+.3f} m, ρ_a {r:+.3f} kg/m³" for c, h, r in vals),
+            "confirmed" if ok else "differs", "With both pressures measured and the design model as truth, "
+            "the two dominant states are observable.")
+
+
+def _delayed_steady(m):
+    v = get(m, "delayed-agr", "bhp_max_steady_bar")
+    return (f"largest BHP error at steady flow {v:.3f} bar", "confirmed" if v < 0.5 else "differs",
+            "Between arrivals p_out and the exact level balance carry the estimate; rollback fuses each late "
+            "sample at its own time.")
+
+
+def _low_flow(m):
+    lo = get(m, "delayed-wellsim-agr", "bhp_max_below_80lpm_bar")
+    hi = get(m, "delayed-wellsim-agr", "bhp_max_high_flow_bar")
+    return (f"max BHP error {lo:.2f} bar below 80 l/min against {hi:.2f} bar at ≥ 400 l/min",
+            "confirmed" if lo > 2 * hi else "contradicted",
+            "The linear friction through zero misses the yield-stress friction most at low flow." if lo > 2 * hi else
+            "The linear friction is wrong at low flow, but p_out every second lets h and ρ_a absorb most of it; "
+            "the low-flow error is no larger than at high flow.")
+
+
+def _pwl(m):
+    pw = get(m, "piecewise-friction-agr", "bhp_max_below_80lpm_bar")
+    li = get(m, "delayed-wellsim-agr", "bhp_max_below_80lpm_bar")
+    return (f"max BHP error below 80 l/min {pw:.2f} bar with fixed piecewise friction, {li:.2f} bar with "
+            f"estimated linear friction", "confirmed" if pw > 0.7 * li else "contradicted",
+            "Friction is not the only error at low flow: the trapped gel pressure and compressibility remain."
+            if pw > 0.7 * li else "The fitted piecewise friction cuts the low-flow error by "
+            f"{100 * (1 - pw / li):.0f} %; what remains is the trapped gel pressure and compressibility.")
+
+
+def _high_flow_outage(m):
+    v = get(m, "long-outage-ors", "bhp_max_at_800lpm_and_above_bar")
+    return (f"max BHP error at ≥ 800 l/min during the 1800 s outage: {v:.2f} bar",
+            "confirmed" if v < 4 else "contradicted",
+            "At high flow the friction error of the linear model is small." if v < 4 else
+            "Without BHP the friction error at each new flow level goes straight into the estimate.")
+
+
+def _low_flow_outage(m):
+    lv = get(m, "long-outage-ors", "long_outage_levels")
+    if not lv:
+        raise MissingInput("chapter 'long-outage-ors': metric 'long_outage_levels' is empty")
+    q = min(lv, key=float)
+    v = lv[q]
+    return (f"max BHP error at {float(q):g} l/min during the outage: {v:.2f} bar",
+            "confirmed" if 5 < v < 20 else "differs", "The linear friction through zero is furthest from the "
+            "Herschel–Bulkley curve at low flow.")
+
+
+def _pout_vs_bhp(m):
+    c = get(m, "outage-pout-ors", "outage_comparison")
+    return (f"max BHP error in the windows: {c['this_max_bar']:.2f} bar without p_out, {c['other_max_bar']:.2f} "
+            f"bar without BHP", "confirmed" if c["this_max_bar"] > c["other_max_bar"] else "contradicted",
+            "Without p_out the level and density are tracked only through BHP every 30 s." if
+            c["this_max_bar"] > c["other_max_bar"] else
+            "With rollback fusion a 300 s p_out gap is bridged by BHP every 30 s and the exact level balance, "
+            "as well as a BHP gap is bridged by p_out.")
+
+
+def _switched(m):
+    fa, sd = get(m, "switched-filters-agr", "fa_bands_final"), get(m, "switched-filters-agr", "fa_bands_std_final")
+    worst = max(s / f for f, s in zip(fa, sd))
+    return (f"least certain band: σ/F_a = {100 * worst:.1f} %", "confirmed" if worst > 0.05 else "contradicted",
+            "The low-flow band is visited briefly and with little flow change inside it." if worst > 0.05 else
+            "Every band's factor is pinned down by the flow changes inside it.")
+
+
+def _saturate(m):
+    t = get(m, "control-tracking-agr", "runs", "measured BHP", "time_saturated_s")
+    return (f"AGR tracking on measured BHP: {t:.0f} s at a pump limit", "confirmed" if t > 0 else "contradicted",
+            "A 5 bar step needs tens of metres of level; at 1000 l/min of imbalance that takes longer than a step.")
+
+
+def _connection(m):
+    v = get(m, "control-connection-ors", "runs", "measured BHP", "max_abs_dev_after_ramp_up_bar")
+    return (f"max deviation from the ramp-up on: {v:.2f} bar", "confirmed" if v > 10 else "differs",
+            "The level raised during the hold reaches the bit only when the gel breaks, together with the friction.")
+
+
+def _est_vs_meas(m):
+    e = get(m, "control-tracking-agr", "runs", "estimated BHP", "iae_bar_s")
+    me = get(m, "control-tracking-agr", "runs", "measured BHP", "iae_bar_s")
+    close = 0.8 <= e / me <= 1.25
+    return (f"AGR tracking (same steps): IAE {e:.0f} on estimated vs {me:.0f} bar·s on measured BHP",
+            "confirmed" if close else "differs",
+            "Pump limits, not the estimate, set the pace of tracking." if close else
+            "The estimate's error changes the tracking noticeably.")
+
+
+def _gated(m):
+    g = get(m, "control-connection-ors", "runs", "estimated BHP, none below 400 l/min", "max_abs_dev_bar")
+    e = get(m, "control-connection-ors", "runs", "estimated BHP", "max_abs_dev_bar")
+    return (f"max deviation {g:.2f} bar without BHP below 400 l/min, {e:.2f} bar with it",
+            "confirmed" if g < e else "contradicted",
+            "The estimate keeps the old friction, so the controller raises the level less and overshoots less."
+            if g < e else "Without BHP the controller acts on a worse estimate and deviates more.")
+
+
+def _linear_best(m):
+    lin = get(m, "friction", "agr", "fits", "linear", "max_above_bar")
+    aff = get(m, "friction", "agr", "fits", "affine", "max_above_bar")
+    return (f"AGR, max fit error above 80 l/min: linear {lin:.2f} bar, affine {aff:.2f} bar",
+            "contradicted" if aff < lin else "confirmed",
+            "A line through zero cannot carry the yield-stress offset of a Herschel–Bulkley mud.")
+
+
+def _pwl_fit(m):
+    v = max(get(m, "friction", s, "fits", "piecewise", "max_below_bar") for s in ("agr", "ors"))
+    return (f"largest piecewise-linear fit error below 80 l/min: {v:.3f} bar", "confirmed" if v < 0.5 else "differs",
+            "Dense breakpoints at low flow follow the yield-stress jump.")
+
+
+CLAIMS = (
+    Claim("6.1, 9.1", "F_a does not converge at normal flows", ("nominal-agr",), _fa_normal),
+    Claim("6.2, 9.1", "F_a converges only at unphysically high flow", ("high-flow-agr", "nominal-agr"), _fa_high),
+    Claim("6.1, 6.3", "h and ρ_a converge against the design model", ("nominal-agr", "nominal-ors"), _h_rho),
+    Claim("6.4", "BHP error is zero at steady flow with delayed BHP (design model)", ("delayed-agr",), _delayed_steady),
+    Claim("7.2.1", "large BHP errors below about 80 l/min from the linear friction", ("delayed-wellsim-agr",), _low_flow),
+    Claim("7.2.1, fig 7.7", "piecewise-linear friction does not fix low flow",
+          ("piecewise-friction-agr", "delayed-wellsim-agr"), _pwl),
+    Claim("7.2.3, fig 7.17", "BHP estimate within 4 bar at high flow through a long BHP outage",
+          ("long-outage-ors",), _high_flow_outage),
+    Claim("7.2.3, fig 7.17", "about 10 bar of BHP error at low flow in a long BHP outage", ("long-outage-ors",),
+          _low_flow_outage),
+    Claim("7.2.3, figs 7.15-7.16", "a p_out outage hurts more than a BHP outage", ("outage-pout-ors",), _pout_vs_bhp),
+    Claim("7.3", "switched filters do not make friction converge", ("switched-filters-agr",), _switched),
+    Claim("8, 9.1", "the PI controller saturates the pumps", ("control-tracking-agr",), _saturate),
+    Claim("8.2", "more than 10 bar of deviation when the main pump ramps back up after a connection",
+          ("control-connection-ors",), _connection),
+    Claim("8.1, 8.2", "tracking on estimated BHP is slower but close to tracking on measured BHP",
+          ("control-tracking-agr",), _est_vs_meas),
+    Claim("8.2", "with BHP missing at low flow the true deviation is smaller, though the estimate is off",
+          ("control-connection-ors",), _gated),
+    Claim("4.1, 4.2", "a linear friction model F_a q fits the well's friction best", ("friction",), _linear_best),
+    Claim("4.3", "a piecewise-linear friction model fits without great errors", ("friction",), _pwl_fit),
+)
+"""Every claim of the ledger, in thesis order of the study they belong to."""
+
+
+def ledger_chapters():
+    """Every chapter the ledger reads."""
+    seen = []
+    for c in CLAIMS:
+        seen += [x for x in c.chapters if x not in seen]
+    return seen
+
+
+def evaluate(metrics, allow_missing=False):
+    """Evaluate every claim; a missing input raises :class:`MissingInput` naming the claim.
+
+    ``allow_missing=True`` (smoke runs of the book only) puts a row with verdict
+    ``"missing"`` in its place instead.
+    """
+    rows = []
+    for c in CLAIMS:
+        try:
+            number, verdict, why = c.evaluate(metrics)
+        except MissingInput as exc:
+            if not allow_missing:
+                raise MissingInput(f"claim {c.text!r} ({c.section}): {exc.args[0]}") from None
+            number, verdict, why = str(exc.args[0]), "missing", "input missing in this (smoke) build"
+        rows.append({"section": c.section, "claim": c.text, "chapters": list(c.chapters), "number": number,
+                     "verdict": verdict, "why": why})
+    return rows
