@@ -244,7 +244,7 @@ def test_book_builds_offline(tmp_path):
     assert r.returncode == 0, f"HTML build failed:\n{r.stdout[-5000:]}\n{r.stderr[-5000:]}"
 
     html = book / "_build" / "html"
-    for page in ["index", "intro", *chapters]:
+    for page in ["index", "intro", "references", *chapters]:
         assert (html / f"{page}.html").is_file(), f"{page}.html missing"
 
     assert remote_references(html) == []
