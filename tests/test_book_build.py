@@ -181,7 +181,7 @@ def test_generate_rewrites_only_changed_entry(tmp_path):
     assert [c for c in chapters if before[c] != after[c]] == ["two"]
     toc = yaml.safe_load((tmp_path / "book" / "_toc.yml").read_text())
     assert toc["root"] == "index"
-    assert [e["file"] for e in toc["chapters"]] == ["intro", "one", "two", "three"]
+    assert [e["file"] for e in toc["chapters"]] == ["intro", "one", "two", "three", "references"]
     mk = (tmp_path / "build" / "chapters.mk").read_text()
     assert "CHAPTERS := one two three" in mk
     # a chapter removed from the studies file loses its published files
