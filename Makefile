@@ -5,6 +5,8 @@
 #   make chapter CH=<id> P="a=1"   re-run one chapter with overrides, rebuild the HTML
 #   make test                      run the test suite
 #   make bench                     run the benchmarks
+#   make check-html                open every built page in headless Chromium (offline)
+#   make sweep                     run the example parameter sweep on a dask LocalCluster (build/sweeps/example.jsonl)
 #   make clean                     remove executed notebooks, results and build output
 #
 # Every target creates .venv first when it is missing.
@@ -41,7 +43,7 @@ HTML_BUILD := $(VENV)/bin/jupyter-book build $(BOOK) --all -W -n --keep-going -q
 # Defines CHAPTERS, CHAPTER_NOTEBOOKS and one rule per chapter.
 -include $(BUILD)/chapters.mk
 
-.PHONY: book chapter test bench clean generate _book _chapter
+.PHONY: book chapter test bench sweep clean generate _book _chapter
 
 # --------------------------------------------------------------------------- setup
 $(VENV_STAMP): environment.txt pyproject.toml
@@ -88,6 +90,22 @@ bench: $(VENV_STAMP)
 	else \
 	  echo "make bench: no benchmarks yet (neither mpdlib/bench.py nor bench/run.py exists)"; \
 	fi
+
+sweep: $(VENV_STAMP)
+	$(PY) tools/sweep_example.py
+
+# The built book in a real browser: headless Debian Chromium, offline, one page after
+# another from a localhost server (tools/check_html.py).  Installs chromium and
+# chromium-driver from Debian when either binary is missing.  Run `make book` first.
+# HTML_DIR=<dir> checks another copy of the HTML.
+.PHONY: check-html
+check-html: $(VENV_STAMP)
+	@if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then \
+	  echo 'check-html: installing Debian chromium and chromium-driver'; \
+	  apt-get update; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y chromium chromium-driver; \
+	fi
+	$(PY) tools/check_html.py $(if $(HTML_DIR),--html-dir '$(HTML_DIR)')
 
 # --------------------------------------------------------------------------- clean
 clean:

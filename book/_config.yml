@@ -70,6 +70,10 @@ latex:
   latex_engine: pdflatex
 
 sphinx:
+  # Sphinx 7.4 writes sphinx-thebe's inline script twice ("THEBE_JS_URL has already been
+  # declared" in the console); back-port of sphinx-doc/sphinx#13402
+  local_extensions:
+    sphinx_js_dedupe: _ext
   extra_extensions:
     - sphinx.ext.mathjax
     - sphinx-mathjax-offline
@@ -82,4 +86,7 @@ sphinx:
     nb_ipywidgets_js: {}
     # text/markdown outputs of code cells are parsed as MyST (tables, math, roles)
     nb_render_markdown_format: myst
+    # an empty default mode makes pydata-sphinx-theme log "Got invalid theme mode" on first visit
+    html_context:
+      default_mode: auto
     html_show_sourcelink: false
