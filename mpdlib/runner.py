@@ -308,8 +308,14 @@ def _true_friction(model, out):
     return np.nan
 
 
-def run_study(**params):
-    """Run one estimation study; see :class:`StudyConfig` for the parameters."""
+def run_study(*, cache=None, **params):
+    """Run one estimation study; see :class:`StudyConfig` for the parameters.
+
+    ``cache`` (a dict, optional) records the high-fidelity well of a configuration
+    once and replays it for later runs that differ only in seed or estimator
+    (:mod:`mpdlib.plantcache`); the design plant, whose flow noise depends on the
+    seed, is never cached.
+    """
     cfg = StudyConfig.from_params(**params)
     well = cfg.well()
     profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
@@ -320,7 +326,13 @@ def run_study(**params):
     i_q = getattr(model, "i_qbit", None)
     ekf = cfg.estimator(model, profile.at(0.0)[0])
     seq = np.random.SeedSequence(cfg.seed).spawn(2)
-    plant = _plant(cfg, well, np.random.default_rng(seq[0]))
+    if cache is not None and cfg.plant == "wellsim":
+        from .plantcache import cached
+        key = (cfg.system, cfg.wellsim_cells, cfg.truth().h, cfg.flow_profile, cfg.flow_scale, cfg.q_max_lpm,
+               cfg.t_end_s, cfg.dt_s)
+        plant = cached(cache, key, lambda: _plant(cfg, well, np.random.default_rng(seq[0])))
+    else:
+        plant = _plant(cfg, well, np.random.default_rng(seq[0]))
     tel = Telemetry(cfg.sensors(), cfg.dt_s, np.random.default_rng(seq[1]))
     horizon = int(math.ceil(cfg.bhp_delay_s / cfg.dt_s)) + 1
     fusion = DelayedFusion(ekf, horizon, cfg.fusion)

@@ -129,6 +129,11 @@ chapters:
     notebook: control-summary.md
     parameters: {}
     after: [control-tracking-agr, control-tracking-ors, control-connection-ors]
+  ukf-vs-ekf:
+    title: "Unscented against extended Kalman filter (thesis appendix A)"
+    notebook: ukf-vs-ekf.md
+    parameters: {system: agr}
+    smoke: {t_end_s: 300.0, n_seeds: 2, wellsim_cells: 40}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md

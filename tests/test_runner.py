@@ -315,3 +315,21 @@ def test_compressible_design_model_through_the_runner():
         StudyConfig(design_model="compressible", estimator_kind="switched")
     with pytest.raises(ValueError, match=r"model_beta_pa = 1e\+06 Pa is out of range"):
         StudyConfig(design_model="compressible", model_beta_pa=1e6)
+
+
+def test_plant_cache_replays_the_well_and_refuses_a_different_call():
+    from mpdlib.plantcache import Recorder, Replay
+    cache = {}
+    a = run_study(plant="wellsim", t_end_s=60.0, wellsim_cells=20, seed=1, cache=cache)
+    b = run_study(plant="wellsim", t_end_s=60.0, wellsim_cells=20, seed=2, cache=cache)
+    c = run_study(plant="wellsim", t_end_s=60.0, wellsim_cells=20, seed=2)
+    assert len(cache) == 1
+    for col in b.table:   # replayed run == fresh run, bit for bit
+        np.testing.assert_array_equal(b.table[col], c.table[col])
+    np.testing.assert_array_equal(a.table["bhp_true_bar"], b.table["bhp_true_bar"])
+    rec = next(iter(cache.values()))
+    assert isinstance(rec, Recorder)
+    rp = Replay(rec)
+    rp.reset(*rec.calls[0][0][1:])
+    with pytest.raises(RuntimeError, match="replayed plant: call 1"):
+        rp.step(1.0, 0.0, 0.0, 0.0)
