@@ -134,6 +134,11 @@ chapters:
     notebook: ukf-vs-ekf.md
     parameters: {system: agr}
     smoke: {t_end_s: 300.0, n_seeds: 2, wellsim_cells: 40}
+  identifiability:
+    title: "Identifiability of the friction: Fisher information and the Cramér–Rao bound"
+    notebook: identifiability.md
+    parameters: {}
+    smoke: {n_amp: 3, n_period: 3, n_seeds: 3, n_fine: 8}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md
