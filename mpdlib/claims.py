@@ -130,11 +130,12 @@ def _low_flow_outage(m):
 
 
 def _pout_vs_bhp(m):
-    c = get(m, "outage-pout-ors", "outage_comparison")
-    return (f"max BHP error in the windows: {c['this_max_bar']:.2f} bar without p_out, {c['other_max_bar']:.2f} "
-            f"bar without BHP", "confirmed" if c["this_max_bar"] > c["other_max_bar"] else "contradicted",
+    this = get(m, "outage-pout-ors", "outage_comparison", "this_max_bar")
+    other = get(m, "outage-pout-ors", "outage_comparison", "other_max_bar")
+    return (f"max BHP error in the windows: {this:.2f} bar without p_out, {other:.2f} "
+            f"bar without BHP", "confirmed" if this > other else "contradicted",
             "Without p_out the level and density are tracked only through BHP every 30 s." if
-            c["this_max_bar"] > c["other_max_bar"] else
+            this > other else
             "With rollback fusion a 300 s p_out gap is bridged by BHP every 30 s and the exact level balance, "
             "as well as a BHP gap is bridged by p_out.")
 

@@ -66,3 +66,12 @@ def test_missing_input_fails_loudly(chapter, key):
 def test_nan_is_not_a_number():
     with pytest.raises(MissingInput, match="not a number"):
         get({"a": {"x": float("nan")}}, "a", "x")
+
+
+def test_nested_none_is_missing_not_a_crash():
+    m = fake_metrics()
+    m["outage-pout-ors"]["outage_comparison"]["other_max_bar"] = None
+    with pytest.raises(MissingInput, match="outage_comparison/other_max_bar"):
+        evaluate(m)
+    rows = evaluate(m, allow_missing=True)
+    assert [r["verdict"] for r in rows].count("missing") == 1
