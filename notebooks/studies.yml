@@ -139,6 +139,11 @@ chapters:
     notebook: identifiability.md
     parameters: {}
     smoke: {n_amp: 3, n_period: 3, n_seeds: 3, n_fine: 8}
+  monte-carlo:
+    title: "Monte Carlo: consistency (NEES, NIS), efficiency against the Cramér–Rao bound, spread"
+    notebook: monte-carlo.md
+    parameters: {}
+    smoke: {n_seeds: 20, t_end_s: 600.0}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md
