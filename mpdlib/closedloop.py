@@ -39,7 +39,7 @@ would have on a rig that circulates before a connection.
 """
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -52,7 +52,7 @@ from .models import SimplifiedModel
 from .params import THESIS_INITIAL_ESTIMATE, WellParams, check_system
 from .profiles import FlowProfile
 from .runner import StudyConfig
-from .sensors import SensorConfig, Telemetry
+from .sensors import Telemetry
 from .validate import check_choice, check_int, check_positive, check_real, reject_unknown
 
 SCENARIOS = ("tracking", "connection")

@@ -15,7 +15,6 @@
 from collections import deque
 from dataclasses import dataclass, field
 
-import numpy as np
 
 from .validate import check_positive, check_real
 
