@@ -11,8 +11,10 @@ Loop order at step ``k`` (``t_k = k dt``), with ``u_k`` the flows held over
 
 1. the plant advances to ``t_k`` under ``u_k`` (``reset`` at ``k = 0``);
 2. the sensors sample the true pressures at ``t_k`` and deliver what arrives;
-3. the estimator predicts to ``t_k`` with ``u_k`` and fuses p_out and every
-   BHP sample that arrived (rolled back to its stamp when late).
+3. the estimator predicts to ``t_k`` with the flows the pumps delivered (the
+   plant's applied rates: equal to ``u_k`` for the design plant, saturated and
+   rate-limited for the high-fidelity well) and fuses p_out and every BHP sample
+   that arrived (rolled back to its stamp when late).
 """
 
 import json
