@@ -75,6 +75,17 @@ def _fa_high(m):
             "differs", "It converges at high flow, faster, but also at normal flow: high flow is not needed.")
 
 
+def _excitation(m):
+    c = get(m, "identifiability", "thesis_operating_point", "continuous", "rel")
+    d = get(m, "identifiability", "thesis_operating_point", "delayed", "rel")
+    ok = max(c, d) < 0.10
+    return (f"Cramér–Rao bound on the friction at 1000 l/min after 30 min of the thesis's profile: "
+            f"{100 * c:.2f} % (BHP every second), {100 * d:.2f} % (every 30 s, 30 s late)",
+            "contradicted" if ok else "confirmed",
+            "Any efficient estimator would pin F_a within 10 % from these flow changes; only a q_in held "
+            "within tens of l/min leaves it unexcited." if ok else "Even an efficient estimator could not pin F_a.")
+
+
 def _h_rho(m):
     vals = [(c, get(m, c, "h_err_final_m"), get(m, c, "rho_err_final_kgm3")) for c in ("nominal-agr", "nominal-ors")]
     ok = all(abs(h) < 0.5 and abs(r) < 0.5 for _, h, r in vals)
@@ -196,6 +207,8 @@ def _pwl_fit(m):
 CLAIMS = (
     Claim("6.1, 9.1", "F_a does not converge at normal flows", ("nominal-agr",), _fa_normal),
     Claim("6.2, 9.1", "F_a converges only at unphysically high flow", ("high-flow-agr", "nominal-agr"), _fa_high),
+    Claim("6.1, 9.1", "the friction factor is not excited at normal flows (friction marginal against hydrostatics)",
+          ("identifiability",), _excitation),
     Claim("6.1, 6.3", "h and ρ_a converge against the design model", ("nominal-agr", "nominal-ors"), _h_rho),
     Claim("6.4", "BHP error is zero at steady flow with delayed BHP (design model)", ("delayed-agr",), _delayed_steady),
     Claim("7.2.1", "large BHP errors below about 80 l/min from the linear friction", ("delayed-wellsim-agr",), _low_flow),

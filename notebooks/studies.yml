@@ -149,4 +149,4 @@ chapters:
     notebook: claims.md
     parameters: {}
     smoke: {allow_missing: true}
-    after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, delayed-wellsim-agr, piecewise-friction-agr, long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors, friction]
+    after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, delayed-wellsim-agr, piecewise-friction-agr, long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors, friction, identifiability]

@@ -26,6 +26,7 @@ def fake_metrics():
     for c in ("control-tracking-agr", "control-connection-ors"):
         m[c] = copy.deepcopy(ctl)
     m["friction"] = fits
+    m["identifiability"] = {"thesis_operating_point": {"continuous": {"rel": 0.002}, "delayed": {"rel": 0.01}}}
     return m
 
 
@@ -75,3 +76,13 @@ def test_nested_none_is_missing_not_a_crash():
         evaluate(m)
     rows = evaluate(m, allow_missing=True)
     assert [r["verdict"] for r in rows].count("missing") == 1
+
+
+def test_the_ledger_chapter_runs_after_every_chapter_it_reads():
+    """notebooks/studies.yml orders the claims chapter after every chapter the ledger reads."""
+    from pathlib import Path
+
+    import yaml
+    studies = yaml.safe_load((Path(__file__).resolve().parent.parent / "notebooks" / "studies.yml").read_text())
+    after = set(studies["chapters"]["claims"]["after"])
+    assert set(ledger_chapters()) <= after, sorted(set(ledger_chapters()) - after)
