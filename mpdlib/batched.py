@@ -90,7 +90,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from . import units
-from .delayed import FUSION_MODES
+from .delayed import FUSION_MODES, check_stamp
 from .friction import Q_REF, Affine, FullQuadratic, Linear, PiecewiseLinear, Quadratic
 from .models import SimplifiedModel
 from .validate import check_choice, check_int, check_positive
@@ -543,17 +543,6 @@ class BatchedDelayedFusion:
         self.rollbacks = np.zeros(R, dtype=int)
         self.all_runs_above = 0.5   # fraction of runs with a late sample above which all runs are re-run
 
-    def _check_stamp(self, stamp, k):
-        if isinstance(stamp, bool) or not float(stamp).is_integer():
-            raise ValueError(f"BHP stamp {stamp!r} is not a whole step number")
-        stamp = int(stamp)
-        age = k - stamp
-        if age < 0:
-            raise ValueError(f"BHP stamp {stamp} lies in the future of step {k}")
-        if self.mode == "rollback" and age > min(self.horizon, k):
-            raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {self.horizon} "
-                             f"(allowed age 0..{min(self.horizon, k)}), stamp step {stamp}")
-        return stamp
 
     def _meas(self, slot, idx):
         """The stored measurements of a ring slot for runs ``idx``, as _update_arrays arguments."""
@@ -601,7 +590,7 @@ class BatchedDelayedFusion:
         k = self.k + 1
         arrivals = []
         for stamp, z, m in bhp:
-            stamp = self._check_stamp(stamp, k)
+            stamp = check_stamp(stamp, k, self.horizon, self.mode)
             z, m = ekf._mask("bhp", z, m, R)
             if z is not None:
                 arrivals.append((k - stamp, z, m))

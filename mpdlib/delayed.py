@@ -26,6 +26,23 @@ from .validate import check_choice, check_int
 FUSION_MODES = ("rollback", "drop", "fresh")
 
 
+def check_stamp(stamp, k, horizon, mode):
+    """Refuse a BHP stamp that is not a whole step in ``[k - horizon, k]`` (and not before 0); return it as int.
+
+    Only ``mode = "rollback"`` needs the sample inside the horizon; every mode refuses a future stamp.
+    """
+    if isinstance(stamp, bool) or not float(stamp).is_integer():
+        raise ValueError(f"BHP stamp {stamp!r} is not a whole step number")
+    stamp = int(stamp)
+    age = k - stamp
+    if age < 0:
+        raise ValueError(f"BHP stamp {stamp} lies in the future of step {k}")
+    if mode == "rollback" and age > min(horizon, k):
+        raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {horizon} "
+                         f"(allowed age 0..{min(horizon, k)}), stamp step {stamp}")
+    return stamp
+
+
 class _Step:
     __slots__ = ("prior", "u", "meas")
 
@@ -71,7 +88,7 @@ class DelayedFusion:
         """
         ekf = self.ekf
         k = self.k + 1
-        bhp = [(self._check_stamp(stamp, k), z) for stamp, z in bhp]
+        bhp = [(check_stamp(stamp, k, self.horizon, self.mode), z) for stamp, z in bhp]
         if self.k >= 0:
             ekf.predict(u)
         self.k = k
@@ -91,19 +108,6 @@ class DelayedFusion:
         ekf.update_many(rec.meas)
         if late:
             self._rollback(late)
-
-    def _check_stamp(self, stamp, k):
-        """Refuse a stamp that is not an integer step in ``[k - horizon, k]`` (and not before 0)."""
-        if isinstance(stamp, bool) or not float(stamp).is_integer():
-            raise ValueError(f"BHP stamp {stamp!r} is not a whole step number")
-        stamp = int(stamp)
-        age = k - stamp
-        if age < 0:
-            raise ValueError(f"BHP stamp {stamp} lies in the future of step {k}")
-        if self.mode == "rollback" and age > min(self.horizon, k):
-            raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {self.horizon} "
-                             f"(allowed age 0..{min(self.horizon, k)}), stamp step {stamp}")
-        return stamp
 
     def _rollback(self, late):
         ekf = self.ekf

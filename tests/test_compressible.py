@@ -334,44 +334,6 @@ def test_euler_step_guard():
 
 
 # ---------------------------------------------------------------- the filter on this model
-class HookedEKF(AugmentedEKF):
-    """AugmentedEKF with the estimator.py change proposed in the report applied.
-
-    (1) scale only the friction states with ``friction.scale`` and any later states
-    with ``model.extra_scale``; (2) propagate with the model's exact ``fd``/``Fd``
-    when it has them. Identical to AugmentedEKF for SimplifiedModel.
-    """
-
-    def __init__(self, model, x0, P0_std, q_std, sigma_pout, sigma_bhp, dt=1.0, scaled=True):
-        super().__init__(model, x0, P0_std, q_std, sigma_pout, sigma_bhp, dt, scaled=False)
-        n, nf = model.n, model.friction.n
-        scale = np.ones(n)
-        if scaled:
-            scale[2:2 + nf] = model.friction.scale
-            scale[2 + nf:] = getattr(model, "extra_scale", np.ones(n - 2 - nf))
-        self.scale = scale
-        self.x = (np.asarray(x0, dtype=float) / scale).reshape(n, 1)
-        self.P = np.diag((np.asarray(P0_std, dtype=float) / scale) ** 2)
-        self.Q = np.diag((np.asarray(q_std, dtype=float) / scale) ** 2 * self.dt)
-
-    def predict_x(self, u=0):
-        x = self.x_phys
-        if hasattr(self.model, "fd"):
-            self.x = (self.model.fd(x, u, self.dt) / self.scale).reshape(-1, 1)
-        else:
-            self.x = self.x + self.dt * (self.model.f(x, u) / self.scale).reshape(-1, 1)
-
-    def predict(self, u=0):
-        S = np.outer(1.0 / self.scale, self.scale)
-        if hasattr(self.model, "Fd"):
-            self.F = self.model.Fd(self.x_phys, u, self.dt) * S
-        else:
-            self.F = np.eye(self.dim_x) + self.dt * (self.model.dfdx(self.x_phys, u) * S)
-        super(AugmentedEKF, self).predict(u)      # filterpy's predict: predict_x, then P = F P F^T + Q
-        self.P = 0.5 * (self.P + self.P.T)
-        self.P_prior = self.P.copy()
-
-
 def flow_profile(t):
     q_in = (1000.0 if t < 60 else 1500.0 if t < 160 else 700.0) * LPM
     q_out = q_in + (100.0 * LPM if 100 <= t < 200 else 0.0)
@@ -401,11 +363,9 @@ def run_filter(system, make_ekf, seed, n_steps=300, sub=100):
     return m, x - x_true, m.bhp(x, u[0]) - m.bhp(x_true, u[0]), np.sqrt(np.diag(ekf.P_phys))
 
 
-EKFS = {
-    "hooked-scaled": lambda m, x0, P0, q: HookedEKF(m, x0, P0, q, 0.05e5, 0.2e5, dt=1.0, scaled=True),
-    # forward Euler today; the exact fd/Fd once the estimator.py hook is in
-    "plain-unscaled": lambda m, x0, P0, q: AugmentedEKF(m, x0, P0, q, 0.05e5, 0.2e5,
-                                                               dt=m.check_euler_step(1.0), scaled=False),
+EKFS = {  # AugmentedEKF steps the model's exact fd/Fd; scaled and unscaled state
+    "scaled": lambda m, x0, P0, q: AugmentedEKF(m, x0, P0, q, 0.05e5, 0.2e5, dt=1.0, scaled=True),
+    "unscaled": lambda m, x0, P0, q: AugmentedEKF(m, x0, P0, q, 0.05e5, 0.2e5, dt=1.0, scaled=False),
 }
 
 
@@ -421,12 +381,9 @@ def test_ekf_converges_on_compressible_truth(system, kind):
         assert std[0] < 1.0 and std[1] < 0.5
 
 
-def test_plain_ekf_scaled_when_estimator_supports_extra_states():
-    """Once estimator.py scales states past the friction with ``extra_scale``, scaled=True works unchanged."""
+def test_ekf_scales_states_after_the_friction_with_extra_scale():
+    """AugmentedEKF scales the friction with ``friction.scale`` and later states with ``extra_scale``."""
     m = cmodel("agr", "full_quadratic")
     x0 = m.x0(2100.0, 1800.0, m.friction.from_linear(3.41e7) + m.friction.scale, 0.01)
-    try:
-        ekf = AugmentedEKF(m, x0, np.ones(m.n), np.ones(m.n), 0.05e5, 0.2e5, scaled=True)
-    except ValueError as e:
-        pytest.skip(f"estimator.py does not yet scale states after the friction parameters ({e})")
+    ekf = AugmentedEKF(m, x0, np.ones(m.n), np.ones(m.n), 0.05e5, 0.2e5, scaled=True)
     np.testing.assert_allclose(ekf.scale, np.r_[1.0, 1.0, m.friction.scale, m.extra_scale], rtol=1e-15)
