@@ -2,9 +2,9 @@
 
 Run with ``python -m mpdlib.bench``. Each figure is measured in this run.
 
-The batched-filter figures compare :class:`~mpdlib.batched.BatchedEKF` on the
+The batched-filter figures compare :class:`~mpdlib.estimation.batched.BatchedEKF` on the
 full batch (1000 runs x 3000 steps) with a loop of filterpy-based
-:class:`~mpdlib.estimator.AugmentedEKF` filters. The loop would take minutes,
+:class:`~mpdlib.estimation.ekf.AugmentedEKF` filters. The loop would take minutes,
 so it is timed on a subset of the runs (the first runs of the batch, all the
 steps) and scaled per run; the printed line says so. Both see the same inputs
 and measurements, and the line also gives the largest difference between the
@@ -22,7 +22,7 @@ import numpy as np
 
 def ekf_step_cost(n_steps=3000, repeats=3):
     """Wall time per grid step of a full design-model study (plant + sensors + EKF + rollback)."""
-    from .runner import run_study
+    from mpdlib.studies.estimation import run_study
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
@@ -39,11 +39,11 @@ def _synthetic_batch(n_runs, n_steps, interval, seed=0):
     Returns ``(model, x0, P0_std, q_std, u (N, R, 3), z_pout (N, R), z_bhp (N, R))``
     with NaN for a lost sample.
     """
-    from . import units
-    from .friction import Linear, Q_REF
-    from .models import SimplifiedModel
-    from .params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, WellParams
-    from .profiles import make_profile
+    from mpdlib import units
+    from mpdlib.model.friction import Linear, Q_REF
+    from mpdlib.model.simplified import SimplifiedModel
+    from mpdlib.params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, WellParams
+    from mpdlib.studies.profiles import make_profile
 
     rng = np.random.default_rng(seed)
     well = WellParams()
@@ -78,8 +78,8 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
 
     ``delayed=False``: p_out and BHP every step, predict + joint update.
     ``delayed=True``: BHP every 30 s arriving 30 s late, fused by rollback
-    (:class:`~mpdlib.batched.BatchedDelayedFusion` against
-    :class:`~mpdlib.delayed.DelayedFusion`, horizon 31 steps as in the runner).
+    (:class:`~mpdlib.estimation.batched.BatchedDelayedFusion` against
+    :class:`~mpdlib.estimation.fusion.DelayedFusion`, horizon 31 steps as in the runner).
 
     Returns a dict: ``batched`` and ``per_run`` (s, the fastest of ``repeats``
     batched runs and of the ``loop_runs`` filterpy runs, wall clock),
@@ -87,9 +87,9 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
     loop's total wall time, s), ``loop_runs`` and ``max_diff`` (largest
     ``|dx| / (|x| + sigma)`` between the final states of the runs both did).
     """
-    from .batched import BatchedDelayedFusion, BatchedEKF
-    from .delayed import DelayedFusion
-    from .estimator import AugmentedEKF
+    from mpdlib.estimation.batched import BatchedDelayedFusion, BatchedEKF
+    from mpdlib.estimation.fusion import DelayedFusion
+    from mpdlib.estimation.ekf import AugmentedEKF
 
     interval, delay = (30, 30) if delayed else (1, 0)
     model, x0, P0_std, q_std, u, zp, zb = _synthetic_batch(n_runs, n_steps, interval)
@@ -147,12 +147,12 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
 
 
 def run_batch_throughput(n_runs=200, n_steps=3000, study_runs=3, progress=True):
-    """Wall time of :func:`~mpdlib.batched.run_batch` (all seeds, once) and of one :func:`~mpdlib.runner.run_study` (fastest of ``study_runs``).
+    """Wall time of :func:`~mpdlib.estimation.batched.run_batch` (all seeds, once) and of one :func:`~mpdlib.studies.estimation.run_study` (fastest of ``study_runs``).
 
     The whole design-plant study: plant, sensors, filter with rollback (BHP 30 s / 30 s) and recording.
     """
-    from .batched import run_batch
-    from .runner import run_study
+    from mpdlib.estimation.batched import run_batch
+    from mpdlib.studies.estimation import run_study
     params = dict(system="agr", t_end_s=float(n_steps), bhp_interval_s=30.0, bhp_delay_s=30.0)
     t_study = np.inf
     for s in range(study_runs):
@@ -183,8 +183,8 @@ def main():
     tb, ts = run_batch_throughput(Rs, N, study_runs=3)
     print(f"run_batch (design-plant study, AGR, 3000 s, BHP 30 s/30 s with rollback): {Rs} seeds in {tb:.1f} s "
           f"({tb / Rs * 1e3:.0f} ms per seed); run_study {ts:.2f} s per seed (fastest of 3); ratio {ts * Rs / tb:.0f}x")
-    if importlib.util.find_spec("mpdlib.wellsim") is not None:
-        from .wellsim.bench import realtime_factor
+    if importlib.util.find_spec("mpdlib.plant.wellsim") is not None:
+        from mpdlib.plant.wellsim.bench import realtime_factor
         for n in (100, 200):
             wall, factor, cells = realtime_factor(n_cells=n, t_end=3000.0)
             print(f"wellsim: 3000 s at {cells} volumes in {wall:.2f} s wall, {factor:.0f}x faster than real time")

@@ -6,8 +6,8 @@ All fields are SI. Build them from edge units (bar, l/min) with the
 
 from dataclasses import dataclass, fields, replace
 
-from . import units
-from .validate import check_choice, check_positive, check_real, reject_unknown
+from mpdlib import units
+from mpdlib.validate import check_choice, check_positive, check_real, reject_unknown
 
 SYSTEMS = ("agr", "ors")
 

@@ -1,4 +1,4 @@
-"""The batched EKF (mpdlib.batched) against the filterpy-based AugmentedEKF and DelayedFusion.
+"""The batched EKF (mpdlib.estimation.batched) against the filterpy-based AugmentedEKF and DelayedFusion.
 
 Agreement is measured as in ``tests/test_delayed.py``: a state's difference is
 divided by its size plus its standard deviation, ``|dx_i| / (|x_i| + sigma_i)``
@@ -21,13 +21,13 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.batched import BatchedDelayedFusion, BatchedEKF, friction_basis, run_batch
-from mpdlib.delayed import DelayedFusion
-from mpdlib.estimator import AugmentedEKF
-from mpdlib.friction import Q_REF, Linear
-from mpdlib.models import SimplifiedModel
+from mpdlib.estimation.batched import BatchedDelayedFusion, BatchedEKF, friction_basis, run_batch
+from mpdlib.estimation.fusion import DelayedFusion
+from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.model.friction import Q_REF, Linear
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
-from mpdlib.runner import StudyConfig, run_study
+from mpdlib.studies.estimation import StudyConfig, run_study
 
 from conftest import FRICTIONS, friction_by_name
 

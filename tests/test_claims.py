@@ -1,10 +1,10 @@
-"""The claims ledger (mpdlib.claims): inputs are required, verdicts follow the numbers."""
+"""The claims ledger (mpdlib.analysis.claims): inputs are required, verdicts follow the numbers."""
 
 import copy
 
 import pytest
 
-from mpdlib.claims import CLAIMS, MissingInput, evaluate, get, ledger_chapters
+from mpdlib.analysis.claims import CLAIMS, MissingInput, evaluate, get, ledger_chapters
 
 
 def fake_metrics():

@@ -1,9 +1,9 @@
-"""The closed-loop runner of chapter 8 (mpdlib.closedloop): a short smoke run and its rules."""
+"""The closed-loop runner of chapter 8 (mpdlib.studies.control): a short smoke run and its rules."""
 
 import numpy as np
 import pytest
 
-from mpdlib.closedloop import ControlConfig, _split, run_control, tracking_reference
+from mpdlib.studies.control import ControlConfig, _split, run_control, tracking_reference
 
 
 def test_tracking_reference_staircase():

@@ -1,9 +1,9 @@
-"""The compressible design model (mpdlib.compressible) against independent references.
+"""The compressible design model (mpdlib.model.compressible) against independent references.
 
 References used here: central finite differences for the Jacobians; the thesis
 model (SimplifiedModel) as beta -> inf; scipy's solve_ivp of dp/dz = g rho(p, z)
 for the compressible column; closed-form numbers typed in by hand; the exact
-solution of the first-order lag; and the high-fidelity well (mpdlib.wellsim)
+solution of the first-order lag; and the high-fidelity well (mpdlib.plant.wellsim)
 for the default time constant.
 """
 
@@ -14,11 +14,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from mpdlib import units
-from mpdlib.compressible import (ANNULUS_INERTIA, DEFAULT_BETA, Q_BIT_NOISE, Q_BIT_STD, R_EFF, STRING_VOLUME,
+from mpdlib.model.compressible import (ANNULUS_INERTIA, DEFAULT_BETA, Q_BIT_NOISE, Q_BIT_STD, R_EFF, STRING_VOLUME,
                                  CompressibleModel, default_tau)
-from mpdlib.estimator import AugmentedEKF
-from mpdlib.friction import Q_REF, Linear
-from mpdlib.models import SimplifiedModel
+from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.model.friction import Q_REF, Linear
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
 
 from conftest import FRICTIONS, PWL_BREAKPOINTS, assert_jacobian, central_fd, friction_by_name
@@ -265,7 +265,7 @@ def test_default_constants():
 @pytest.mark.parametrize("system", ["agr", "ors"])
 def test_default_tau_against_wellsim(system):
     """R_EFF from the well's steady profiles, and tau = first moment of its bit-flow step response."""
-    from mpdlib.wellsim import PumpSpec, WellSimConfig, WellSimulator
+    from mpdlib.plant.wellsim import PumpSpec, WellSimConfig, WellSimulator
     cfg = WellSimConfig(main_pump=PumpSpec(rate_max=None), extraction_pump=PumpSpec(rate_max=None))
     sim = WellSimulator(system, config=cfg, n_cells=200)
     ns = sim.grid.n_string
@@ -314,7 +314,7 @@ def test_bad_constructor_inputs(kw, pattern):
 def test_other_bad_inputs():
     with pytest.raises(ValueError, match=r"system = 'xyz' is not allowed"):
         CompressibleModel("xyz", WellParams(), Linear())
-    with pytest.raises(ValueError, match=r"friction = .* is not an mpdlib.friction.FrictionModel"):
+    with pytest.raises(ValueError, match=r"friction = .* is not an mpdlib.model.friction.FrictionModel"):
         CompressibleModel("agr", WellParams(), "linear")
     m = cmodel("agr")
     with pytest.raises(ValueError, match=r"q_fill = 0\.001.*allowed value 0"):

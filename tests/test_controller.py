@@ -1,4 +1,4 @@
-"""Discrete PI controller (mpdlib.controller): step response, integral action,
+"""Discrete PI controller (mpdlib.control.pi): step response, integral action,
 anti-windup, limits, feed-forward, bumpless reset, validation and SIMC tuning.
 
 Plants are discretised exactly with a zero-order hold (the controller output is
@@ -16,7 +16,7 @@ import pytest
 from scipy import signal
 from scipy.optimize import brentq
 
-from mpdlib.controller import PIController, PITerms, pi_tuning_first_order, pi_tuning_integrator
+from mpdlib.control.pi import PIController, PITerms, pi_tuning_first_order, pi_tuning_integrator
 
 # first-order test plant and the pole-zero-cancelling tuning Ti = T, Kp = T / (Kpl tau_c)
 T_PL, K_PL = 20.0, 2.0

@@ -1,14 +1,14 @@
-"""Fusion of late BHP samples (mpdlib.delayed.DelayedFusion): rollback, drop, fresh."""
+"""Fusion of late BHP samples (mpdlib.estimation.fusion.DelayedFusion): rollback, drop, fresh."""
 
 import numpy as np
 import pytest
 
-from mpdlib.delayed import DelayedFusion
-from mpdlib.estimator import AugmentedEKF
-from mpdlib.friction import Linear
-from mpdlib.models import SimplifiedModel
+from mpdlib.estimation.fusion import DelayedFusion
+from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.model.friction import Linear
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
-from mpdlib.runner import run_study
+from mpdlib.studies.estimation import run_study
 
 from conftest import rel_err_cov, rel_err_vec
 

@@ -1,4 +1,4 @@
-"""The augmented EKF (mpdlib.estimator.AugmentedEKF) against appendix A.
+"""The augmented EKF (mpdlib.estimation.ekf.AugmentedEKF) against appendix A.
 
 The reference is tests/textbook_ekf.py: the same equations written out with plain
 numpy on the physical state, with the model re-typed from the thesis.
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.estimator import AugmentedEKF
-from mpdlib.models import SimplifiedModel
+from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
 
 from conftest import (FRICTIONS, PWL_BREAKPOINTS, assert_jacobian, central_fd, friction_by_name,

@@ -1,10 +1,10 @@
-"""The friction family of thesis chapter 4 (mpdlib.friction)."""
+"""The friction family of thesis chapter 4 (mpdlib.model.friction)."""
 
 import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.friction import Q_REF, PiecewiseLinear, make_friction
+from mpdlib.model.friction import Q_REF, PiecewiseLinear, make_friction
 
 from conftest import FRICTIONS, PWL_BREAKPOINTS, assert_jacobian, central_fd, friction_by_name
 

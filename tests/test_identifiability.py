@@ -1,4 +1,4 @@
-"""Fisher information and Cramér–Rao bounds (mpdlib.identifiability).
+"""Fisher information and Cramér–Rao bounds (mpdlib.analysis.identifiability).
 
 * linear-Gaussian: the covariance recursion equals filterpy's KalmanFilter, and
   the real-time (delayed) bound equals a filter that fuses only what arrived;
@@ -13,14 +13,14 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
-from mpdlib import identifiability as idf
+from mpdlib.analysis import identifiability as idf
 from mpdlib import units
-from mpdlib.delayed import DelayedFusion
-from mpdlib.friction import Linear, Q_REF
-from mpdlib.models import SimplifiedModel
+from mpdlib.estimation.fusion import DelayedFusion
+from mpdlib.model.friction import Linear, Q_REF
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import RECONSTRUCTED_TRUTH, WellParams
-from mpdlib.profiles import make_profile
-from mpdlib.runner import StudyConfig, run_study
+from mpdlib.studies.profiles import make_profile
+from mpdlib.studies.estimation import StudyConfig, run_study
 
 from conftest import FRICTIONS, assert_jacobian, central_fd, friction_by_name, rel_err_cov
 

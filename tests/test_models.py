@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.friction import Linear
-from mpdlib.models import SimplifiedModel
+from mpdlib.model.friction import Linear
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
 
 from conftest import FRICTIONS, assert_jacobian, central_fd, friction_by_name

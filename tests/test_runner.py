@@ -1,4 +1,4 @@
-"""Study runner, telemetry and metrics (mpdlib.runner, mpdlib.sensors, mpdlib.metrics)."""
+"""Study runner, telemetry and metrics (mpdlib.studies.estimation, mpdlib.sensors.telemetry, mpdlib.analysis.metrics)."""
 
 import json
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.metrics import estimation_metrics, maxabs, rmse, settle_time, steady_mask
-from mpdlib.runner import StudyConfig, run_study, save_result
-from mpdlib.sensors import SensorConfig, Telemetry
+from mpdlib.analysis.metrics import estimation_metrics, maxabs, rmse, settle_time, steady_mask
+from mpdlib.studies.estimation import StudyConfig, run_study, save_result
+from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 
 
 # ---------------------------------------------------------------- units
@@ -254,7 +254,7 @@ def test_pout_outage_does_not_shift_later_noise():
 # ---------------------------------------------------------------- profiles
 def test_nominal_profile_gating_window_matches_figure_7_8():
     """The reconstructed AGR profile drops below 400 l/min at ~1240 s and is back at ~1460 s."""
-    from mpdlib.profiles import make_profile
+    from mpdlib.studies.profiles import make_profile
     p = make_profile("nominal", "agr", units.lpm_to_m3s(2000.0))
     q400 = units.lpm_to_m3s(400.0)
     assert p.at(1239.0)[0] > q400 > p.at(1241.0)[0]
@@ -270,7 +270,7 @@ def test_nominal_profile_gating_window_matches_figure_7_8():
 def test_loop_order_zero_order_hold():
     """Row k logs u_k = profile(t_{k-1}), the flows held over (t_{k-1}, t_k]; the true level
     obeys eq. 3.5 exactly with them when the plant has no flow disturbance."""
-    from mpdlib.profiles import make_profile
+    from mpdlib.studies.profiles import make_profile
     r = run_study(system="ors", plant_sigma_q_lpm=0.0, t_end_s=2500.0)
     tab = r.table
     p = make_profile("nominal", "ors", units.lpm_to_m3s(2000.0))
@@ -318,7 +318,7 @@ def test_compressible_design_model_through_the_runner():
 
 
 def test_plant_cache_replays_the_well_and_refuses_a_different_call():
-    from mpdlib.plantcache import Recorder, Replay
+    from mpdlib.plant.cache import Recorder, Replay
     cache = {}
     a = run_study(plant="wellsim", t_end_s=60.0, wellsim_cells=20, seed=1, cache=cache)
     b = run_study(plant="wellsim", t_end_s=60.0, wellsim_cells=20, seed=2, cache=cache)

@@ -1,4 +1,4 @@
-"""Parameter sweeps (mpdlib.sweep): a LocalCluster sweep, resume, interrupted tables, bad inputs, local executor."""
+"""Parameter sweeps (mpdlib.studies.sweep): a LocalCluster sweep, resume, interrupted tables, bad inputs, local executor."""
 
 import json
 import os
@@ -8,9 +8,9 @@ import cloudpickle
 import pytest
 from distributed import Client, LocalCluster
 
-from mpdlib import sweep
-from mpdlib.runner import run_study
-from mpdlib.sweep import (expand, flatten_metrics, load_table, read_rows, register_study, run_key, run_sweep,
+from mpdlib.studies import sweep
+from mpdlib.studies.estimation import run_study
+from mpdlib.studies.sweep import (expand, flatten_metrics, load_table, read_rows, register_study, run_key, run_sweep,
                           summarize)
 
 BASE = {"t_end_s": 300.0}

@@ -1,11 +1,11 @@
-"""The switched bank of thesis section 7.3 (mpdlib.switched.SwitchedEKF)."""
+"""The switched bank of thesis section 7.3 (mpdlib.estimation.switched.SwitchedEKF)."""
 
 import numpy as np
 import pytest
 
-from mpdlib.delayed import DelayedFusion
-from mpdlib.runner import run_study
-from mpdlib.switched import SwitchedEKF
+from mpdlib.estimation.fusion import DelayedFusion
+from mpdlib.studies.estimation import run_study
+from mpdlib.estimation.switched import SwitchedEKF
 
 from conftest import rel_err_cov, rel_err_vec
 from test_delayed import late, make_ekf, on_time, scenario

@@ -1,9 +1,9 @@
-"""The augmented UKF (mpdlib.ukf.AugmentedUKF) against the augmented EKF and under rollback.
+"""The augmented UKF (mpdlib.estimation.ukf.AugmentedUKF) against the augmented EKF and under rollback.
 
 What the tests rely on: the dynamics of every design model are linear in the state,
 so the unscented prior equals the EKF's to rounding. The measurements are
 bilinear, ``h(x) = c + H x + g x_h x_rho``. With the sigma points of
-``mpdlib.ukf`` (alpha = 1, beta = 2, kappa = 0) the UKF's update then differs from
+``mpdlib.estimation.ukf`` (alpha = 1, beta = 2, kappa = 0) the UKF's update then differs from
 the EKF's in exactly two places: the predicted measurement carries ``g P_{h rho}``,
 and every entry of the innovation covariance gains ``(n + 1) (g P_{h rho})^2``. The cross-covariance is
 ``P H^T`` in both filters. When ``P_{h rho} = 0`` (a diagonal prior) the two
@@ -13,13 +13,13 @@ updates coincide.
 import numpy as np
 import pytest
 
-from mpdlib.compressible import CompressibleModel
-from mpdlib.delayed import DelayedFusion
-from mpdlib.estimator import AugmentedEKF
-from mpdlib.models import SimplifiedModel
+from mpdlib.model.compressible import CompressibleModel
+from mpdlib.estimation.fusion import DelayedFusion
+from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
-from mpdlib.runner import run_study
-from mpdlib.ukf import AugmentedUKF
+from mpdlib.studies.estimation import run_study
+from mpdlib.estimation.ukf import AugmentedUKF
 
 from conftest import FRICTIONS, friction_by_name, rel_err_cov, rel_err_vec
 

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.friction import Linear, PiecewiseLinear
-from mpdlib.models import SimplifiedModel
+from mpdlib.model.friction import Linear, PiecewiseLinear
+from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import MudState, WellParams
-from mpdlib.plant import DesignPlant, WellLevelError
-from mpdlib.profiles import FlowProfile, make_profile
-from mpdlib.runner import StudyConfig, run_study
-from mpdlib.sensors import SensorConfig, Telemetry
+from mpdlib.plant.design import DesignPlant, WellLevelError
+from mpdlib.studies.profiles import FlowProfile, make_profile
+from mpdlib.studies.estimation import StudyConfig, run_study
+from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 from mpdlib.validate import check_int, check_real
 
 QMAX = 2000.0 * units.M3S_PER_LPM

@@ -3,8 +3,8 @@
 import pytest
 
 from mpdlib.units import bar_to_pa
-from mpdlib.wellsim import get_mud
-from mpdlib.wellsim.calibration import BHP_TARGET, FA_TARGET, calibrate_mud, calibration_report
+from mpdlib.plant.wellsim import get_mud
+from mpdlib.plant.wellsim.calibration import BHP_TARGET, FA_TARGET, calibrate_mud, calibration_report
 
 
 @pytest.mark.parametrize("system, fa_lo, fa_hi", [("agr", 5.0, 6.0), ("ors", 19.0, 23.0)])

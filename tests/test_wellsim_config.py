@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from mpdlib.wellsim import (Mud, PumpSpec, TemperatureProfile, WellGeometry, WellSimConfig, WellSimulator,
+from mpdlib.plant.wellsim import (Mud, PumpSpec, TemperatureProfile, WellGeometry, WellSimConfig, WellSimulator,
                             agr_mud, get_mud, ors_mud)
-from mpdlib.wellsim.plant import OUTPUT_KEYS, WellSimPlant
+from mpdlib.plant.wellsim.plant import OUTPUT_KEYS, WellSimPlant
 from mpdlib.units import lpm_to_m3s
 
 

@@ -5,7 +5,7 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from mpdlib.wellsim import rheology as r
+from mpdlib.plant.wellsim import rheology as r
 
 
 def laminar_pipe_exact_shear_rate(tau_w, tau_y, K, n):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mpdlib.wellsim import WellSimulator, agr_mud, ors_mud
-from mpdlib.wellsim.config import WellSimConfig
+from mpdlib.plant.wellsim import WellSimulator, agr_mud, ors_mud
+from mpdlib.plant.wellsim.config import WellSimConfig
 
 TOL = 100.0  # Pa = 0.001 bar (the brief asks for ~0.01 bar; the scheme is second order)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mpdlib.units import lpm_to_m3s
-from mpdlib.wellsim import PumpSpec, WellLevelError, WellSimConfig, WellSimulator, agr_mud
+from mpdlib.plant.wellsim import PumpSpec, WellLevelError, WellSimConfig, WellSimulator, agr_mud
 
 Q = lpm_to_m3s(1000.0)
 LPM = lpm_to_m3s(1.0)

@@ -3,7 +3,7 @@
 Written out from thesis appendix A with plain numpy, on the *physical* (unscaled)
 state ``x = [h, rho_a, theta...]``, without filterpy and without mpdlib. The
 model equations (3.3-3.7) and their Jacobians (sections 5.1, 5.2) are typed in
-again here from the thesis so that a mistake in ``mpdlib.models`` cannot hide in
+again here from the thesis so that a mistake in ``mpdlib.model.simplified`` cannot hide in
 both implementations at once.
 
 Prediction (A.21, A.19; forward Euler, Q_d = Q_c dt, L = I)::

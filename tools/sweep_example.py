@@ -42,7 +42,7 @@ def main(argv=None) -> int:
 
     import pandas as pd
 
-    from mpdlib.sweep import run_sweep, summarize
+    from mpdlib.studies.sweep import run_sweep, summarize
 
     out = Path(args.out)
     if args.fresh and out.exists():

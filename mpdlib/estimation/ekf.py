@@ -1,0 +1,160 @@
+"""The augmented extended Kalman filter of thesis chapter 5 and appendix A, on filterpy.
+
+Discretisation (appendix A.1): forward Euler over the filter step ``dt``::
+
+    x_k = x_{k-1} + dt * f(x_{k-1}, u_{k-1})              (A.9, A.21)
+    F_{k-1} = I + dt * df/dx,   L = I,   Q_k = Q_c * dt    (A.13, A.15)
+    P_k^- = F P^+ F^T + L Q L^T                            (A.19)
+    K_k = P^- H^T (H P^- H^T + M R M^T)^-1,  M = I         (A.20)
+    x_k^+ = x_k^- + K [y_k - h(x_k^-)]                     (A.24)
+    P_k^+ = (I - K H) P^- (I - K H)^T + K R K^T            (Joseph form of A.25)
+
+For the models of chapter 3 the dynamics are linear (``df/dx = 0``), so Euler is
+exact under zero-order-hold flows. A model that provides ``fd(x, u, dt)`` and
+``Fd(x, u, dt)`` (:class:`~mpdlib.model.compressible.CompressibleModel`, whose bit-flow
+lag Euler would integrate poorly) is stepped with its own exact discretisation. The Joseph update is filterpy's own; after each
+step ``P`` is also symmetrised, ``P <- (P + P^T)/2``.
+
+State scaling
+-------------
+The filter's state is ``s = S^-1 x`` with ``S = diag(1 m, 1 kg/m^3, scale_i)``:
+level in m, density in kg/m^3 and each friction parameter in the size that gives
+1 bar of friction at 1000 l/min (``mpdlib.model.friction``). Then every state's
+uncertainty is O(1-100) in its unit, the covariance is well conditioned, and the
+friction state reads directly as "bar of friction at 1000 l/min". With
+``scaled=False`` the filter runs on the physical state (F_a ~ 1e7-1e8), to show
+what scaling changes (the ``nominal-*`` chapters do).
+"""
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from mpdlib.validate import check_positive, check_real
+
+
+class AugmentedEKF(ExtendedKalmanFilter):
+    """Augmented EKF for ``[h, rho_a, theta]`` of a :class:`~mpdlib.model.simplified.SimplifiedModel`.
+
+    Parameters
+    ----------
+    model : mpdlib.model.simplified.SimplifiedModel
+        The design model, including its friction model.
+    x0 : array_like
+        Initial estimate, physical units (m, kg/m^3, friction parameters in SI).
+    P0_std : array_like
+        Initial standard deviations, physical units. A zero (with a zero in
+        ``q_std``) keeps that state fixed at its initial value: a known parameter.
+    q_std : array_like
+        Process-noise intensities, physical units per sqrt(s) (random walks).
+    sigma_pout, sigma_bhp : float
+        Measurement-noise standard deviations, Pa.
+    dt : float
+        Filter step, s.
+    scaled : bool
+        Run on the scaled state (see module docstring).
+    """
+
+    def __init__(self, model, x0, P0_std, q_std, sigma_pout, sigma_bhp, dt=1.0, scaled=True):
+        n = model.n
+        super().__init__(dim_x=n, dim_z=1)
+        self.model = model
+        self.dt = check_positive("dt", dt, "s")
+        for name, v, lo, lo_open in (("x0", x0, None, False), ("P0_std", P0_std, 0.0, False),
+                                     ("q_std", q_std, 0.0, False)):
+            if np.shape(v) != (n,):
+                raise ValueError(f"{name} has shape {np.shape(v)}; expected ({n},) for this model")
+            for i, vi in enumerate(np.asarray(v, dtype=float)):
+                check_real(f"{name}[{i}]", float(vi), lo=lo, lo_open=lo_open)
+        scale = np.ones(n)
+        if scaled:
+            nf = model.friction.n
+            scale[2:2 + nf] = model.friction.scale
+            # states after the friction parameters (e.g. q_bit of CompressibleModel) bring their own scale
+            scale[2 + nf:] = getattr(model, "extra_scale", np.ones(n - 2 - nf))
+        self.scale = scale
+        self.x = (np.asarray(x0, dtype=float) / scale).reshape(n, 1)
+        self.P = np.diag((np.asarray(P0_std, dtype=float) / scale) ** 2)
+        self.Q = np.diag((np.asarray(q_std, dtype=float) / scale) ** 2 * self.dt)
+        self.sigma_pout = check_positive("sigma_pout", sigma_pout, "Pa")
+        self.sigma_bhp = check_positive("sigma_bhp", sigma_bhp, "Pa")
+
+    # --- snapshots for rollback (mpdlib.estimation.fusion) ----------------------------
+    def snapshot(self):
+        """Copy of the filter's state and covariance."""
+        return self.x.copy(), self.P.copy()
+
+    def restore(self, snap):
+        """Reset the filter to a :meth:`snapshot`."""
+        self.x, self.P = snap[0].copy(), snap[1].copy()
+
+    # --- physical views -------------------------------------------------
+    @property
+    def x_phys(self):
+        """Current estimate in physical units (1-D)."""
+        return self.x[:, 0] * self.scale
+
+    @property
+    def P_phys(self):
+        """Current covariance in physical units."""
+        return self.P * np.outer(self.scale, self.scale)
+
+    # --- propagation (A.19, A.21) -----------------------------------------
+    def predict_x(self, u=0):
+        """Euler step of the augmented model, eq. A.21 / 5.1 (in scaled coordinates)."""
+        if hasattr(self.model, "fd"):  # the model's own (exact) discretisation
+            self.x = (self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
+            return
+        dx = self.model.f(self.x_phys, u) / self.scale
+        self.x = self.x + self.dt * dx.reshape(-1, 1)
+
+    def predict(self, u=0):
+        """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``."""
+        S = np.outer(1.0 / self.scale, self.scale)  # chain rule to the scaled state
+        if hasattr(self.model, "Fd"):
+            self.F = self.model.Fd(self.x_phys, u, self.dt) * S
+        else:
+            self.F = np.eye(self.dim_x) + self.dt * (self.model.dfdx(self.x_phys, u) * S)
+        super().predict(u)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.P_prior = self.P.copy()
+
+    # --- measurement update (A.20, A.24, A.25) -----------------------------
+    def _rows(self, kinds, q_ins):
+        x = self.x_phys
+        rows = [self.model.H_pout(x) if k == "pout" else self.model.H_bhp(x, q)
+                for k, q in zip(kinds, q_ins)]
+        return np.array(rows) * self.scale  # chain rule: dh/ds = dh/dx * S
+
+    def _hx(self, x_scaled, kinds, q_ins):
+        x = x_scaled[:, 0] * self.scale
+        return np.array([[self.model.p_out(x) if k == "pout" else self.model.bhp(x, q)]
+                         for k, q in zip(kinds, q_ins)])
+
+    def update_many(self, meas):
+        """Fuse several measurements taken at this step in one joint update.
+
+        Parameters
+        ----------
+        meas : list of tuple
+            Entries ``("pout", z, q_in)`` or ``("bhp", z, q_in)``: kind, value in Pa,
+            and the main-pump flow at the measurement's time stamp (m^3/s; the BHP
+            friction depends on it).
+        """
+        if not meas:
+            return
+        kinds = [m[0] for m in meas]
+        z = np.array([[m[1]] for m in meas], dtype=float)
+        q_ins = [m[2] for m in meas]
+        R = np.diag([self.sigma_pout ** 2 if k == "pout" else self.sigma_bhp ** 2 for k in kinds])
+        self.dim_z = len(meas)
+        self.update(z, lambda xs: self._rows(kinds, q_ins), lambda xs: self._hx(xs, kinds, q_ins), R=R)
+        self.P = 0.5 * (self.P + self.P.T)
+        self.P_post = self.P.copy()
+
+    def predict_bhp(self, q_in):
+        """BHP estimate from the current state at main-pump flow ``q_in``, Pa."""
+        return self.model.bhp(self.x_phys, q_in)
+
+    def predict_pout(self):
+        """p_out estimate from the current state, Pa."""
+        return self.model.p_out(self.x_phys)

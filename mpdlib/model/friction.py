@@ -1,0 +1,185 @@
+"""The friction family of thesis chapter 4.
+
+Every model is linear in its parameters, ``F(q; theta) = phi(q) . theta``, so the
+derivative with respect to the parameters is the basis vector ``phi(q)``:
+
+===================  ==================================  ===========================
+name                 F(q)                                parameters
+===================  ==================================  ===========================
+``linear``           Fa * q          (section 5.1)       (Fa,)
+``affine``           Fa1 * q + Fa2   (chapter 4)         (Fa1, Fa2)
+``quadratic``        Fa1 * q^2 + Fa2 (chapter 4)         (Fa1, Fa2)
+``full_quadratic``   Fa1 q^2 + Fa2 q + Fa3 (section 5.1) (Fa1, Fa2, Fa3)
+``piecewise``        linear interpolation of node values (F_0 .. F_m) at given
+                     breakpoints (section 4.3); extrapolated with the last slope
+===================  ==================================  ===========================
+
+Flows are in m^3/s, pressures in Pa.
+
+Scaling
+-------
+Each model also gives ``scale``: the size of each parameter that contributes
+1 bar of friction at the reference flow ``Q_REF`` (1000 l/min). The estimator
+uses ``theta / scale`` as its state, so each friction state reads as "bar of
+friction at 1000 l/min" and is of order 1-20, like the other states' errors in
+their natural units (m, kg/m^3). Without it, F_a ~ 1e7-1e8 sits in one
+covariance matrix with h ~ 1e3, a spread of 1e10 in the diagonal.
+"""
+
+import numpy as np
+
+from mpdlib import units
+from mpdlib.validate import check_choice, check_real
+
+Q_REF = 1000.0 * units.M3S_PER_LPM
+"""Reference flow for parameter scaling, m^3/s (1000 l/min)."""
+
+
+class FrictionModel:
+    """Base class: ``F(q; theta) = phi(q) @ theta``.
+
+    Subclasses define ``names`` and :meth:`basis`.
+    """
+
+    names = ()
+
+    @property
+    def n(self):
+        """Number of parameters."""
+        return len(self.names)
+
+    def basis(self, q):
+        """Basis vector ``phi(q)`` (length ``n``), so that ``F = phi(q) @ theta``."""
+        raise NotImplementedError
+
+    def value(self, q, theta):
+        """Friction pressure ``F(q; theta)`` in Pa."""
+        return float(self.basis(q) @ np.asarray(theta, dtype=float))
+
+    def grad(self, q, theta=None):
+        """Derivative ``dF/dtheta`` (length ``n``); independent of ``theta``."""
+        return self.basis(q)
+
+    @property
+    def scale(self):
+        """Parameter sizes that give 1 bar of friction at ``Q_REF`` (see module docstring)."""
+        b = self.basis(Q_REF)
+        s = np.where(np.abs(b) > 0, units.PA_PER_BAR / np.where(b == 0, 1.0, b), units.PA_PER_BAR)
+        return s
+
+    def from_linear(self, F_a):
+        """Parameters that reproduce the linear friction ``F_a * q`` at ``Q_REF`` (value and slope)."""
+        raise NotImplementedError
+
+    def fit(self, q, F):
+        """Least-squares fit of the parameters to samples ``F(q)`` (scipy.linalg.lstsq)."""
+        from scipy.linalg import lstsq
+        q = np.asarray(q, dtype=float)
+        Phi = np.array([self.basis(qi) for qi in q])
+        theta, *_ = lstsq(Phi, np.asarray(F, dtype=float))
+        return theta
+
+
+class Linear(FrictionModel):
+    """``F = Fa q`` (thesis section 5.1)."""
+
+    names = ("Fa",)
+
+    def basis(self, q):
+        return np.array([q])
+
+    def from_linear(self, F_a):
+        return np.array([F_a])
+
+
+class Affine(FrictionModel):
+    """``F = Fa1 q + Fa2`` (thesis chapter 4)."""
+
+    names = ("Fa1", "Fa2")
+
+    def basis(self, q):
+        return np.array([q, 1.0])
+
+    def from_linear(self, F_a):
+        return np.array([F_a, 0.0])
+
+
+class Quadratic(FrictionModel):
+    """``F = Fa1 q^2 + Fa2`` (thesis chapter 4): matches value and slope of ``F_a q`` at Q_REF."""
+
+    names = ("Fa1", "Fa2")
+
+    def basis(self, q):
+        return np.array([q * q, 1.0])
+
+    def from_linear(self, F_a):
+        # Fa1 q^2 + Fa2 with slope F_a and value F_a*Q_REF at Q_REF
+        a = F_a / (2 * Q_REF)
+        return np.array([a, F_a * Q_REF - a * Q_REF ** 2])
+
+
+class FullQuadratic(FrictionModel):
+    """``F = Fa1 q^2 + Fa2 q + Fa3`` (thesis section 5.1, the 5-state filter)."""
+
+    names = ("Fa1", "Fa2", "Fa3")
+
+    def basis(self, q):
+        return np.array([q * q, q, 1.0])
+
+    def from_linear(self, F_a):
+        return np.array([0.0, F_a, 0.0])
+
+
+class PiecewiseLinear(FrictionModel):
+    """Piecewise-linear friction through node values at given breakpoints (thesis 4.3).
+
+    Parameters
+    ----------
+    breakpoints : sequence of float
+        Strictly increasing, non-negative flows (m^3/s), at least two. ``F`` is
+        linear between them and extrapolated with the end slopes outside.
+    """
+
+    def __init__(self, breakpoints):
+        b = np.asarray(breakpoints, dtype=float)
+        if b.ndim != 1 or b.size < 2:
+            raise ValueError(f"breakpoints = {breakpoints!r} must hold at least two flows")
+        for i, bi in enumerate(b):
+            check_real(f"breakpoints[{i}]", float(bi), lo=0.0, unit="m^3/s")
+        if np.any(np.diff(b) <= 0):
+            raise ValueError(f"breakpoints = {b.tolist()} must be strictly increasing")
+        self.breakpoints = b
+        self.names = tuple(f"F{i}" for i in range(b.size))
+
+    def basis(self, q):
+        b = self.breakpoints
+        j = int(np.clip(np.searchsorted(b, q, side="right") - 1, 0, b.size - 2))
+        w = (q - b[j]) / (b[j + 1] - b[j])
+        phi = np.zeros(b.size)
+        phi[j] = 1.0 - w
+        phi[j + 1] = w
+        return phi
+
+    @property
+    def scale(self):
+        # each node value is a pressure: scale it in bar
+        return np.full(self.n, units.PA_PER_BAR)
+
+    def from_linear(self, F_a):
+        return F_a * self.breakpoints
+
+
+FRICTION_MODELS = ("linear", "affine", "quadratic", "full_quadratic", "piecewise")
+
+
+def make_friction(name, breakpoints=None):
+    """Build a friction model by name; ``breakpoints`` (m^3/s) only for ``"piecewise"``."""
+    check_choice("friction", name, FRICTION_MODELS)
+    if name == "piecewise":
+        if breakpoints is None:
+            raise ValueError("friction = 'piecewise' needs breakpoints (flows in m^3/s)")
+        return PiecewiseLinear(breakpoints)
+    if breakpoints is not None:
+        raise ValueError(f"breakpoints are only used by friction = 'piecewise', not {name!r}")
+    return {"linear": Linear, "affine": Affine, "quadratic": Quadratic,
+            "full_quadratic": FullQuadratic}[name]()

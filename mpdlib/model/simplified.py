@@ -1,0 +1,101 @@
+"""The simplified (design) models of thesis chapter 3 and their Jacobians (chapter 5).
+
+State ``x = [h, rho_a, theta_1 .. theta_n]`` (SI): mud level above the extraction
+pump (m), mean annulus density (kg/m^3) and the parameters of a friction model
+from :mod:`mpdlib.model.friction`. Input ``u = (q_in, q_out, q_fill)`` in m^3/s.
+
+AGR, seawater above the mud in the riser:
+
+    dh/dt = (q_in - q_out) / A                                        (3.2)
+    p_out = rho_w g (h_r - h) + rho_a g h + p0                        (3.3)
+    p_bhp = rho_w g (h_r - h) + p0 + rho_a g (d + h - h_r) + F(q_in)  (3.4)
+
+ORS, air at p0 above the mud, plus a fill pump:
+
+    dh/dt = (q_in + q_f - q_out) / A                                  (3.5)
+    p_out = rho_a g h + p0                                            (3.6)
+    p_bhp = p0 + rho_a g (d + h - h_r) + F(q_in)                      (3.7)
+
+Eq. 3.1 of the thesis prints ``q_in + q_out``; eq. 3.2, which follows from it,
+and the rest of the thesis use ``q_in - q_out``, as here.
+"""
+
+import numpy as np
+
+from mpdlib.params import check_system
+
+
+class SimplifiedModel:
+    """Design model of the AGR or ORS system with a given friction model.
+
+    Parameters
+    ----------
+    system : {"agr", "ors"}
+    well : mpdlib.params.WellParams
+    friction : mpdlib.model.friction.FrictionModel
+    """
+
+    def __init__(self, system, well, friction):
+        self.system = check_system(system)
+        self.well = well
+        self.friction = friction
+        self.n = 2 + friction.n
+        # seawater column above the mud only in AGR; in ORS it is air at p0
+        self._rho_w = well.rho_w if self.system == "agr" else 0.0
+
+    def dhdt(self, q_in, q_out, q_fill=0.0):
+        """Level rate, eq. 3.2 (AGR) / 3.5 (ORS); AGR has no fill pump."""
+        if self.system == "agr" and q_fill != 0.0:
+            raise ValueError(f"q_fill = {q_fill!r}: the AGR system has no fill pump; allowed value 0")
+        return (q_in + q_fill - q_out) / self.well.A
+
+    def f(self, x, u):
+        """Augmented state derivative ``f(x, u)`` of sections 5.1/5.2: ``[dh/dt, 0, 0, ...]``."""
+        dx = np.zeros(self.n)
+        dx[0] = self.dhdt(*u)
+        return dx
+
+    def dfdx(self, x, u):
+        """Jacobian ``F = df/dx`` of sections 5.1/5.2 (all zeros for this model)."""
+        return np.zeros((self.n, self.n))
+
+    def p_out(self, x):
+        """Pressure at the extraction pump, eq. 3.3 (AGR) / 3.6 (ORS), Pa."""
+        w = self.well
+        h, rho_a = x[0], x[1]
+        return self._rho_w * w.g * (w.h_r - h) + rho_a * w.g * h + w.p0
+
+    def hydrostatic_bhp(self, x):
+        """Bottom-hole pressure without friction, Pa."""
+        w = self.well
+        h, rho_a = x[0], x[1]
+        return self._rho_w * w.g * (w.h_r - h) + w.p0 + rho_a * w.g * (w.d + h - w.h_r)
+
+    def bhp(self, x, q_in):
+        """Bottom-hole pressure, eq. 3.4 (AGR) / 3.7 (ORS), Pa."""
+        return self.hydrostatic_bhp(x) + self.friction.value(q_in, x[2:])
+
+    def H_pout(self, x):
+        """Row ``d p_out / dx``: ``[(rho_a - rho_w) g, g h, 0 ...]`` (sections 5.1/5.2)."""
+        w = self.well
+        row = np.zeros(self.n)
+        row[0] = (x[1] - self._rho_w) * w.g
+        row[1] = w.g * x[0]
+        return row
+
+    def H_bhp(self, x, q_in):
+        """Row ``d p_bhp / dx``: ``[(rho_a - rho_w) g, (d + h - h_r) g, dF/dtheta]`` (5.1/5.2)."""
+        w = self.well
+        row = np.zeros(self.n)
+        row[0] = (x[1] - self._rho_w) * w.g
+        row[1] = (w.d + x[0] - w.h_r) * w.g
+        row[2:] = self.friction.grad(q_in)
+        return row
+
+    def measure(self, x, q_in):
+        """Both measurements ``h(x) = [p_out, p_bhp]`` of section 5.1, Pa."""
+        return np.array([self.p_out(x), self.bhp(x, q_in)])
+
+    def H(self, x, q_in):
+        """Measurement Jacobian ``H = dh/dx`` (2 x n) of section 5.1/5.2."""
+        return np.vstack([self.H_pout(x), self.H_bhp(x, q_in)])
