@@ -78,8 +78,8 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
 
     ``delayed=False``: p_out and BHP every step, predict + joint update.
     ``delayed=True``: BHP every 30 s arriving 30 s late, fused by rollback
-    (:class:`~mpdlib.estimation.batched.BatchedDelayedFusion` against
-    :class:`~mpdlib.estimation.fusion.DelayedFusion`, horizon 31 steps as in the runner).
+    (:class:`~mpdlib.estimation.fusion.DelayedFusion` driving the batched filter and each
+    filterpy filter, horizon 31 steps as in the runner).
 
     Returns a dict: ``batched`` and ``per_run`` (s, the fastest of ``repeats``
     batched runs and of the ``loop_runs`` filterpy runs, wall clock),
@@ -87,7 +87,7 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
     loop's total wall time, s), ``loop_runs`` and ``max_diff`` (largest
     ``|dx| / (|x| + sigma)`` between the final states of the runs both did).
     """
-    from mpdlib.estimation.batched import BatchedDelayedFusion, BatchedEKF
+    from mpdlib.estimation.batched import BatchedEKF
     from mpdlib.estimation.fusion import DelayedFusion
     from mpdlib.estimation.ekf import AugmentedEKF
 
@@ -129,10 +129,10 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
             steps = tqdm(steps, desc=f"batched EKF, {n_runs} runs ({rep + 1}/{repeats})", unit="step", leave=False)
         t0, c0 = time.perf_counter(), time.process_time()
         if delayed:
-            fus = BatchedDelayedFusion(bekf, delay + 1)
+            fus = DelayedFusion(bekf, delay + 1)
             for k in steps:
-                arr = [(k - delay, zb[k - delay], None)] if k >= delay and (k - delay) % interval == 0 else []
-                fus.step(u[k], zp[k], None, arr)
+                arr = [(k - delay, zb[k - delay])] if k >= delay and (k - delay) % interval == 0 else []
+                fus.step(u[k], zp[k], arr)
         else:
             for k in steps:
                 if k:
@@ -147,11 +147,11 @@ def batched_throughput(n_runs=1000, n_steps=3000, loop_runs=20, delayed=False, r
 
 
 def run_batch_throughput(n_runs=200, n_steps=3000, study_runs=3, progress=True):
-    """Wall time of :func:`~mpdlib.estimation.batched.run_batch` (all seeds, once) and of one :func:`~mpdlib.studies.estimation.run_study` (fastest of ``study_runs``).
+    """Wall time of :func:`~mpdlib.studies.montecarlo.run_batch` (all seeds, once) and of one :func:`~mpdlib.studies.estimation.run_study` (fastest of ``study_runs``).
 
     The whole design-plant study: plant, sensors, filter with rollback (BHP 30 s / 30 s) and recording.
     """
-    from mpdlib.estimation.batched import run_batch
+    from mpdlib.studies.montecarlo import run_batch
     from mpdlib.studies.estimation import run_study
     params = dict(system="agr", t_end_s=float(n_steps), bhp_interval_s=30.0, bhp_delay_s=30.0)
     t_study = np.inf

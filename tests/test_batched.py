@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.estimation.batched import BatchedDelayedFusion, BatchedEKF, friction_basis, run_batch
+from mpdlib.estimation.batched import BatchedEKF
+from mpdlib.studies.montecarlo import run_batch
 from mpdlib.estimation.fusion import DelayedFusion
 from mpdlib.estimation.ekf import AugmentedEKF
 from mpdlib.model.friction import Q_REF, Linear
@@ -185,41 +186,44 @@ def _delayed_case(system, friction, mode, n, interval=30, delay=30, ulp_referenc
                 dx, dP = worst(g.ekf.x_phys, g.ekf.P_phys, f.ekf.x_phys, f.ekf.P_phys)
                 ex, eP = max(ex, dx), max(eP, dP)
         return ex, eP
-    bfus = BatchedDelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), horizon, mode)
+    bfus = DelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), horizon, mode)
     ex = eP = 0.0
     for k in range(n):
         s = k - delay
-        arrivals = [(s, zb[s], None)] if s >= 0 and np.isfinite(zb[s]).any() else []
-        bfus.step(us[k], zp[k], None, arrivals)
+        arrivals = [(s, zb[s])] if s >= 0 and np.isfinite(zb[s]).any() else []
+        bfus.step(us[k], zp[k], arrivals)
         for r, f in enumerate(fus):
             z = zp[k, r] if np.isfinite(zp[k, r]) else None
             f.step(tuple(us[k, r]), z, [(s, zb[s, r])] if s >= 0 and np.isfinite(zb[s, r]) else [])
             dx, dP = worst(bfus.ekf.x_phys[r], bfus.ekf.P_phys[r], f.ekf.x_phys, f.ekf.P_phys)
             ex, eP = max(ex, dx), max(eP, dP)
-    assert list(bfus.rollbacks) == [f.rollbacks for f in fus]
+    assert list(np.broadcast_to(bfus.rollbacks, (R_RUNS,))) == [f.rollbacks for f in fus]
     if mode == "rollback":
-        assert min(bfus.rollbacks) >= (n - delay) // interval - 4
+        assert np.min(bfus.rollbacks) >= (n - delay) // interval - 4
     print(f"{system}/{friction} delayed {interval}/{delay} s, {mode}: max state diff {ex:.1e}, covariance {eP:.1e}")
     return ex, eP
 
 
-def test_rolling_back_all_runs_or_only_those_with_a_sample_is_bitwise_the_same():
-    """A run re-run from its own stored prior with unchanged data comes out bit for bit the same."""
+def test_a_rollback_leaves_runs_without_a_late_sample_bitwise_unchanged():
+    """Re-running a run from its own stored prior with unchanged data gives the same bits.
+
+    The rollback re-runs every run of a batch, so a run whose BHP samples were all
+    gated off must come out exactly as in a batch that never rolls back.
+    """
     m, x0, P0_std, q_std = filter_setup("ors", "full_quadratic")
     us, zp, zb = scenario("ors", 200, 30, seed=5)
-    fus = []
-    for above in (0.0, 2.0):   # always all runs / always only the runs with a late sample
-        f = BatchedDelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), 31)
-        f.all_runs_above = above
-        fus.append(f)
+    zb_gated = zb.copy()
+    zb_gated[:, 0] = np.nan                           # run 0 never gets a BHP sample
+    f = DelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), 31)
+    g = DelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), 31)   # no BHP at all
     for k in range(200):
         s = k - 30
-        arrivals = [(s, zb[s], None)] if s >= 0 and np.isfinite(zb[s]).any() else []
-        for f in fus:
-            f.step(us[k], zp[k], None, arrivals)
-        np.testing.assert_array_equal(fus[0].ekf.P, fus[1].ekf.P)
-        np.testing.assert_array_equal(fus[0].ekf.x, fus[1].ekf.x)
-    assert list(fus[0].rollbacks) == list(fus[1].rollbacks) and 0 < fus[0].rollbacks.min() < 6
+        arrivals = [(s, zb_gated[s])] if s >= 0 and np.isfinite(zb_gated[s]).any() else []
+        f.step(us[k], zp[k], arrivals)
+        g.step(us[k], zp[k])
+        np.testing.assert_array_equal(f.ekf.P[0], g.ekf.P[0])
+        np.testing.assert_array_equal(f.ekf.x[0], g.ekf.x[0])
+    assert f.rollbacks[0] == 0 and 0 < f.rollbacks[1:].min() < 6 and g.rollbacks == 0
 
 
 # ---------------------------------------------------------------- run_batch against run_study
@@ -291,13 +295,6 @@ def test_progress_bar_and_no_full_covariance(capsys):
 
 
 # ---------------------------------------------------------------- pieces and refusals
-@pytest.mark.parametrize("name", FRICTIONS)
-def test_friction_basis_is_the_scalar_basis(name, rng):
-    fr = friction_by_name(name)
-    q = np.r_[0.0, rng.uniform(0, 0.05, 20), 0.0233, 0.03]
-    np.testing.assert_array_equal(friction_basis(fr, q), np.array([fr.basis(qi) for qi in q]).T)
-
-
 def test_a_step_without_measurements_changes_nothing():
     m, x0, P0_std, q_std = filter_setup("agr", "linear")
     b = BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP)
@@ -318,14 +315,14 @@ def test_refusals():
         b.predict([0.02, 0.02, 0.001])
     with pytest.raises(ValueError, match="q_bhp"):
         b.update(z_bhp=np.full(R_RUNS, 1.6e8))
-    f = BatchedDelayedFusion(b, 5)
+    f = DelayedFusion(b, 5)
     f.step([0.02, 0.02, 0.0])
     with pytest.raises(ValueError, match="future"):
-        f.step([0.02, 0.02, 0.0], bhp=[(3, np.full(R_RUNS, 1.6e8), None)])
+        f.step([0.02, 0.02, 0.0], bhp=[(3, np.full(R_RUNS, 1.6e8))])
     for _ in range(8):
         f.step([0.02, 0.02, 0.0])
     with pytest.raises(ValueError, match="horizon_steps"):
-        f.step([0.02, 0.02, 0.0], bhp=[(2, np.full(R_RUNS, 1.6e8), None)])
+        f.step([0.02, 0.02, 0.0], bhp=[(2, np.full(R_RUNS, 1.6e8))])
     with pytest.raises(ValueError, match="allowed value 'design'"):
         run_batch(seeds=[1], plant="wellsim")
     with pytest.raises(ValueError, match="allowed value 'incompressible'"):

@@ -205,11 +205,11 @@ def test_rows_are_the_models_jacobians(friction, rng):
         ident = idf.IdentModel(m)
         h, rho = rng.uniform(1900, 2140, 5), rng.uniform(1700, 1900, 5)
         q = rng.uniform(0, 0.03, 5)
+        X = np.column_stack([h, rho, np.ones((5, fr.n))])
         for kind, ref in (("pout", lambda x, qq: m.H_pout(x)), ("bhp", m.H_bhp)):
-            R = ident.rows(kind, h, rho, q)
+            R = ident.rows(kind, X, q)
             for i in range(5):
-                x = np.r_[h[i], rho[i], np.ones(fr.n)]
-                np.testing.assert_allclose(R[i], ref(x, q[i]), rtol=1e-14, atol=0)
+                np.testing.assert_allclose(R[i], ref(X[i], q[i]), rtol=1e-14, atol=0)
 
 
 @pytest.mark.parametrize("system", ["agr", "ors"])

@@ -171,7 +171,6 @@ class IdentModel:
                       + (() if string_friction is None else tuple(f"s_{n}" for n in string_friction.names)))
         self.scale = np.r_[1.0, 1.0, self.friction.scale,
                            [] if string_friction is None else string_friction.scale]
-        self._rho_w = model._rho_w
 
     def _need_string(self, kind):
         if kind == "sp" and self.string is None:
@@ -190,37 +189,28 @@ class IdentModel:
             return bhp
         return bhp - x[1] * self.well.g * self.well.d + self.string.value(q_in, x[self.i_string])
 
-    def rows(self, kind, h, rho_a, q_in):
-        """Measurement Jacobians ``d y / d x`` for arrays of steps, shape ``(N, n)``.
+    def rows(self, kind, x, q_in):
+        """Measurement Jacobians ``d y / d x`` along a trajectory ``x`` (``(N, n)``), shape ``(N, n)``.
 
-        ``h``, ``rho_a`` and ``q_in`` are arrays (or scalars) over the steps. The
-        p_out and BHP rows are those of :meth:`SimplifiedModel.H_pout` /
-        :meth:`SimplifiedModel.H_bhp`; the standpipe row is
-        ``[(rho_a - rho_w) g, (h - h_r) g, phi_f(q), phi_s(q)]``.
+        The p_out and BHP rows are the design model's own
+        (:meth:`SimplifiedModel.H_pout <mpdlib.model.simplified.SimplifiedModel.H_pout>`,
+        :meth:`~mpdlib.model.simplified.SimplifiedModel.H_bhp`); the standpipe row is
+        the BHP row minus ``g d`` in the density column, plus ``phi_s(q)``.
         """
         check_choice("channel kind", kind, CHANNEL_KINDS)
         self._need_string(kind)
-        w = self.well
-        h, rho_a, q = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float)) for v in (h, rho_a, q_in)))
-        R = np.zeros((h.size, self.n))
-        R[:, 0] = (rho_a - self._rho_w) * w.g
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        q = np.broadcast_to(np.asarray(q_in, dtype=float), x.shape[:1])
+        R = np.zeros((x.shape[0], self.n))
+        xm = x[:, :2 + self.nf]
         if kind == "pout":
-            R[:, 1] = w.g * h
+            R[:, :2 + self.nf] = self.model.H_pout(xm)
             return R
-        R[:, 1] = (w.d + h - w.h_r) * w.g
-        R[:, self.i_fric] = _basis(self.friction, q)
+        R[:, :2 + self.nf] = self.model.H_bhp(xm, q)
         if kind == "sp":
-            R[:, 1] -= w.g * w.d
-            R[:, self.i_string] = _basis(self.string, q)
+            R[:, 1] -= self.well.g * self.well.d
+            R[:, self.i_string] = self.string.basis(q)
         return R
-
-
-def _basis(fr, q):
-    """``phi(q)`` for an array of flows, shape ``(N, n)``."""
-    q = np.asarray(q, dtype=float)
-    if isinstance(fr, Linear):
-        return q[:, None].copy()
-    return np.array([fr.basis(float(v)) for v in q]).reshape(q.size, fr.n)
 
 
 # --------------------------------------------------------------------------- trajectory
@@ -284,8 +274,7 @@ def sensitivities(ident, traj, kinds):
 
     Because ``dx_k/dx_0 = I`` (module docstring), this is ``H(x_k, q_k)``.
     """
-    x, q = traj.x, traj.u[:, 0]
-    return np.stack([ident.rows(k, x[:, 0], x[:, 1], q) for k in kinds], axis=1)
+    return np.stack([ident.rows(k, traj.x, traj.u[:, 0]) for k in kinds], axis=1)
 
 
 def sample_weights(channels, traj):

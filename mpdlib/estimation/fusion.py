@@ -11,6 +11,14 @@ measurements of step ``s``, the filter is reset to the stored prior of step
 measurements. The result equals, to rounding, a filter that received the
 sample on time at step ``s`` (``tests/test_delayed.py`` checks this).
 
+The same class drives a single filter (:class:`~mpdlib.estimation.ekf.AugmentedEKF`,
+:class:`~mpdlib.estimation.ukf.AugmentedUKF`, :class:`~mpdlib.estimation.switched.SwitchedEKF`)
+and the batched one (:class:`~mpdlib.estimation.batched.BatchedEKF`, many runs at once):
+a filter only needs ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
+``restore(snap)``. For a batch, the flows ``u`` may differ per run (shape
+``(R, 3)``), a p_out value is absent in a run where it is NaN, and a BHP sample
+may carry a mask of the runs that have it (gating per run).
+
 Two naive alternatives are kept for comparison:
 
 ``"drop"``
@@ -19,11 +27,25 @@ Two naive alternatives are kept for comparison:
     a late sample is fused at its arrival step as if it were current.
 """
 
+import math
 from collections import deque
 
-from mpdlib.validate import check_choice, check_int
+import numpy as np
+
+from mpdlib.validate import check_choice, check_int, check_positive, check_real
 
 FUSION_MODES = ("rollback", "drop", "fresh")
+
+
+def horizon_steps(bhp_delay_s, dt):
+    """The late-sample horizon of a run: the steps a BHP sample ``bhp_delay_s`` late is old, plus one.
+
+    The only place the horizon is computed (estimation studies, Monte Carlo and
+    the closed loop all call it).
+    """
+    delay = check_real("bhp_delay_s", bhp_delay_s, lo=0.0, unit="s")
+    dt = check_positive("dt", dt, "s")
+    return int(math.ceil(delay / dt - 1e-9)) + 1
 
 
 def check_stamp(stamp, k, horizon, mode):
@@ -43,6 +65,19 @@ def check_stamp(stamp, k, horizon, mode):
     return stamp
 
 
+def _q_in(u):
+    """The main-pump flow of ``u``: a float for one run, an array ``(R,)`` for per-run flows ``(R, 3)``."""
+    a = np.asarray(u, dtype=float)
+    return float(a[0]) if a.ndim == 1 else a[:, 0]
+
+
+def _runs_with(zm):
+    """Which runs a sample ``(value[, mask])`` reaches: its mask, else where its value is finite (True for one run)."""
+    if len(zm) > 1 and zm[1] is not None:
+        return np.asarray(zm[1], dtype=bool)
+    return np.isfinite(zm[0]) if np.ndim(zm[0]) else True
+
+
 class _Step:
     __slots__ = ("prior", "u", "meas")
 
@@ -52,22 +87,33 @@ class _Step:
 
 
 class DelayedFusion:
-    """Drive an :class:`~mpdlib.estimation.ekf.AugmentedEKF` step by step with late measurements.
+    """Drive a filter step by step with late measurements.
 
     Parameters
     ----------
-    ekf : mpdlib.estimation.ekf.AugmentedEKF or mpdlib.estimation.switched.SwitchedEKF
+    ekf : filter
         Anything with ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
-        ``restore(snap)``.
+        ``restore(snap)`` (module docstring).
     horizon_steps : int
-        How many past steps are kept; samples older than this are refused.
+        How many past steps are kept; samples older than this are refused
+        (see :func:`horizon_steps`).
     mode : {"rollback", "drop", "fresh"}
+    on_update : callable, optional
+        ``on_update(step, filter)`` after every measurement update, including
+        the re-runs of a rollback (for innovation statistics).
+
+    Attributes
+    ----------
+    rollbacks : int or numpy.ndarray of int
+        Steps at which the filter rolled back; for a batch with masked samples,
+        per run.
     """
 
-    def __init__(self, ekf, horizon_steps, mode="rollback"):
+    def __init__(self, ekf, horizon_steps, mode="rollback", on_update=None):
         self.ekf = ekf
         self.mode = check_choice("fusion", mode, FUSION_MODES)
         self.horizon = check_int("horizon_steps", horizon_steps, lo=0)
+        self.on_update = on_update
         self.k = -1
         self.hist = deque(maxlen=self.horizon + 1)
         self.rollbacks = 0
@@ -77,52 +123,60 @@ class DelayedFusion:
 
         Parameters
         ----------
-        u : tuple of float
+        u : array_like, shape (3,) or (R, 3)
             Flows ``(q_in, q_out, q_fill)`` held since the previous step, m^3/s.
             They propagate the state into this step, and the BHP friction at
-            this step uses ``u[0]``.
-        z_pout : float or None
-            p_out sample at this step, Pa.
-        bhp : iterable of (int, float)
-            BHP samples that arrive at this step, as (stamp step, value in Pa).
+            this step uses ``q_in``.
+        z_pout : float, array (R,) or None
+            p_out sample at this step, Pa (NaN entries of an array: absent in that run).
+        bhp : iterable of (stamp, value) or (stamp, value, mask)
+            BHP samples that arrive at this step: stamp step, value(s) in Pa and,
+            for a batch, the runs that have the sample (``None``: all).
         """
         ekf = self.ekf
         k = self.k + 1
-        bhp = [(check_stamp(stamp, k, self.horizon, self.mode), z) for stamp, z in bhp]
+        bhp = [(check_stamp(b[0], k, self.horizon, self.mode),) + tuple(b[1:]) for b in bhp]
         if self.k >= 0:
             ekf.predict(u)
         self.k = k
-        rec = _Step(ekf.snapshot(), tuple(u))
+        rec = _Step(ekf.snapshot(), u)
         self.hist.append(rec)
+        q = _q_in(u)
         if z_pout is not None:
-            rec.meas.append(("pout", float(z_pout), u[0]))
+            rec.meas.append(("pout", z_pout, q))
         late = []
-        for stamp, z in bhp:
+        for stamp, *zm in bhp:
             age = self.k - stamp
-            if age == 0:
-                rec.meas.append(("bhp", float(z), u[0]))
-            elif self.mode == "fresh":
-                rec.meas.append(("bhp", float(z), u[0]))
+            if age == 0 or self.mode == "fresh":
+                rec.meas.append(("bhp", zm[0], q, *zm[1:]))
             elif self.mode == "rollback":
-                late.append((age, float(z)))
-        ekf.update_many(rec.meas)
+                late.append((age, zm))
+        self._update(k, rec.meas)
         if late:
             self._rollback(late)
+
+    def _update(self, k, meas):
+        self.ekf.update_many(meas)
+        if self.on_update is not None:
+            self.on_update(k, self.ekf)
 
     def _rollback(self, late):
         ekf = self.ekf
         n = len(self.hist)
         oldest = max(a for a, _ in late)
-        for age, z in late:
+        involved = False
+        for age, zm in late:
             old = self.hist[n - 1 - age]
-            old.meas.append(("bhp", z, old.u[0]))
+            old.meas.append(("bhp", zm[0], _q_in(old.u), *zm[1:]))
+            involved = involved | _runs_with(zm)
         first = n - 1 - oldest
         rec = self.hist[first]
         ekf.restore(rec.prior)
-        ekf.update_many(rec.meas)
+        self._update(self.k - oldest, rec.meas)
         for j in range(first + 1, n):
             ekf.predict(self.hist[j].u)
             rec = self.hist[j]
             rec.prior = ekf.snapshot()
-            ekf.update_many(rec.meas)
-        self.rollbacks += 1
+            self._update(self.k - (n - 1 - j), rec.meas)
+        self.rollbacks = self.rollbacks + np.asarray(involved, dtype=int) if np.ndim(involved) else \
+            self.rollbacks + int(involved)

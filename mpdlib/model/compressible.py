@@ -150,7 +150,7 @@ import math
 import numpy as np
 
 from mpdlib import units
-from mpdlib.model.friction import Affine, FrictionModel, FullQuadratic, Linear, PiecewiseLinear, Quadratic
+from mpdlib.model.friction import FrictionModel, Linear, scalar_or_array
 from mpdlib.params import check_system
 from mpdlib.validate import check_real
 
@@ -185,29 +185,14 @@ def default_tau(system, beta=DEFAULT_BETA):
 
 
 def _e1_f1(x):
-    """``e1 = (e^x - 1)/x`` and ``f1 = (e^x - 1 - x)/x^2``, without cancellation near 0."""
-    if abs(x) < 1e-2:
-        e1 = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
-        f1 = 1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
-        return e1, f1
-    em = math.expm1(x)
-    return em / x, (em - x) / (x * x)
-
-
-def _friction_slope(friction, q, theta):
-    """``dF/dq`` at ``q`` for the models of :mod:`mpdlib.model.friction` (all ``F = phi(q) . theta``)."""
-    t = np.asarray(theta, dtype=float)
-    if isinstance(friction, (Linear, Affine)):
-        return float(t[0])
-    if isinstance(friction, Quadratic):
-        return float(2.0 * t[0] * q)
-    if isinstance(friction, FullQuadratic):
-        return float(2.0 * t[0] * q + t[1])
-    if isinstance(friction, PiecewiseLinear):
-        b = friction.breakpoints
-        j = int(np.clip(np.searchsorted(b, q, side="right") - 1, 0, b.size - 2))
-        return float((t[j + 1] - t[j]) / (b[j + 1] - b[j]))
-    raise ValueError(f"friction = {friction!r}: no flow derivative known; use a model of mpdlib.model.friction")
+    """``e1 = (e^x - 1)/x`` and ``f1 = (e^x - 1 - x)/x^2``, without cancellation near 0 (arrays too)."""
+    x = np.asarray(x, dtype=float)
+    small = np.abs(x) < 1e-2
+    e1s = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
+    f1s = 1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
+    xs = np.where(small, 1.0, x)                  # no 0/0 where the series is used
+    em = np.expm1(xs)
+    return np.where(small, e1s, em / xs), np.where(small, f1s, (em - xs) / (xs * xs))
 
 
 class CompressibleModel:
@@ -282,23 +267,23 @@ class CompressibleModel:
 
     # --- dynamics -----------------------------------------------------------
     def _check_fill(self, q_fill):
-        if self.system == "agr" and q_fill != 0.0:
+        if self.system == "agr" and np.any(np.asarray(q_fill) != 0.0):
             raise ValueError(f"q_fill = {q_fill!r}: the AGR system has no fill pump; allowed value 0")
 
     def f(self, x, u):
         """``[dh/dt, 0, 0 .., dq_bit/dt]``: eq. 3.2/3.5 with ``q_bit`` for ``q_in``, and the lag."""
         q_in, q_out, q_fill = u
         self._check_fill(q_fill)
-        dx = np.zeros(self.n)
-        dx[0] = (x[self.i_qbit] + q_fill - q_out) / self.well.A
-        dx[self.i_qbit] = (q_in - x[self.i_qbit]) / self.tau
+        dx = np.zeros(np.shape(x))
+        dx[..., 0] = (x[..., self.i_qbit] + q_fill - q_out) / self.well.A
+        dx[..., self.i_qbit] = (q_in - x[..., self.i_qbit]) / self.tau
         return dx
 
     def dfdx(self, x, u):
         """``df/dx``: constant, ``[0, i_qbit] = 1/A`` and ``[i_qbit, i_qbit] = -1/tau``."""
-        J = np.zeros((self.n, self.n))
-        J[0, self.i_qbit] = 1.0 / self.well.A
-        J[self.i_qbit, self.i_qbit] = -1.0 / self.tau
+        J = np.zeros(np.shape(x) + (self.n,))
+        J[..., 0, self.i_qbit] = 1.0 / self.well.A
+        J[..., self.i_qbit, self.i_qbit] = -1.0 / self.tau
         return J
 
     def fd(self, x, u, dt):
@@ -306,18 +291,19 @@ class CompressibleModel:
         q_in, q_out, q_fill = u
         self._check_fill(q_fill)
         i, A, tau = self.i_qbit, self.well.A, self.tau
-        dq = x[i] - q_in
+        x = np.asarray(x, dtype=float)
+        dq = x[..., i] - q_in
         xn = np.array(x, dtype=float)
-        xn[0] = x[0] + dt * (q_in + q_fill - q_out) / A - dq * tau * math.expm1(-dt / tau) / A
-        xn[i] = q_in + dq * math.exp(-dt / tau)
+        xn[..., 0] = x[..., 0] + dt * (q_in + q_fill - q_out) / A - dq * tau * math.expm1(-dt / tau) / A
+        xn[..., i] = q_in + dq * math.exp(-dt / tau)
         return xn
 
     def Fd(self, x, u, dt):
         """Jacobian of :meth:`fd`: ``expm(dt df/dx)``; ``I + dt df/dx`` to first order in ``dt``."""
         a = math.exp(-dt / self.tau)
-        F = np.eye(self.n)
-        F[0, self.i_qbit] = -self.tau * math.expm1(-dt / self.tau) / self.well.A
-        F[self.i_qbit, self.i_qbit] = a
+        F = np.broadcast_to(np.eye(self.n), np.shape(x)[:-1] + (self.n, self.n)).copy()
+        F[..., 0, self.i_qbit] = -self.tau * math.expm1(-dt / self.tau) / self.well.A
+        F[..., self.i_qbit, self.i_qbit] = a
         return F
 
     def check_euler_step(self, dt):
@@ -347,7 +333,7 @@ class CompressibleModel:
     def _riser(self, x):
         """``p_out`` and its derivatives in ``h`` and ``rho_a``."""
         w = self.well
-        h, rho_a = x[0], x[1]
+        h, rho_a = x[..., 0], x[..., 1]
         p_top = self._rho_w * w.g * (w.h_r - h) + w.p0
         tau1 = self._s_riser * (w.h_r - h)
         p, d_p1, d_tau1, d_L, d_rho = self._column(p_top, tau1, self._s_riser, h, rho_a)
@@ -359,31 +345,32 @@ class CompressibleModel:
         w = self.well
         p_out, dh_out, drho_out = self._riser(x)
         p, d_p1, _, _, d_rho = self._column(p_out, self.t_seabed - self.t_surface, self.gradient,
-                                            w.d - w.h_r, x[1])
+                                            w.d - w.h_r, x[..., 1])
         return p, d_p1 * dh_out, d_p1 * drho_out + d_rho
 
     def p_out(self, x):
         """Pressure at the extraction pump: compressible eq. 3.3 (AGR) / 3.6 (ORS), Pa."""
-        return self._riser(x)[0]
+        return scalar_or_array(self._riser(x)[0])
 
     def hydrostatic_bhp(self, x):
         """Bottom-hole pressure without friction and acceleration, Pa."""
-        return self._annulus(x)[0]
+        return scalar_or_array(self._annulus(x)[0])
 
     def _accel(self, x, q_in):
         """Annulus acceleration pressure ``rho_a I_a dq_bit/dt``, Pa."""
-        return x[1] * self.annulus_inertia * (q_in - x[self.i_qbit]) / self.tau
+        return x[..., 1] * self.annulus_inertia * (q_in - x[..., self.i_qbit]) / self.tau
 
     def bhp(self, x, q_in):
         """BHP: hydrostatic + ``F(q_bit; theta)`` + acceleration, compressible eq. 3.4/3.7, Pa."""
         i = self.i_qbit
-        return self.hydrostatic_bhp(x) + self.friction.value(x[i], x[2:i]) + self._accel(x, q_in)
+        return scalar_or_array(self.hydrostatic_bhp(x) + self.friction.value(x[..., i], x[..., 2:i])
+                               + self._accel(x, q_in))
 
     def mean_density(self, x):
         """Depth-mean mud density from the mud surface to the bit (the ``rho_a`` of eq. 3.4), kg/m^3."""
         w = self.well
-        p_top = self._rho_w * w.g * (w.h_r - x[0]) + w.p0
-        return (self.hydrostatic_bhp(x) - p_top) / (w.g * (w.d - w.h_r + x[0]))
+        p_top = self._rho_w * w.g * (w.h_r - x[..., 0]) + w.p0
+        return scalar_or_array((self.hydrostatic_bhp(x) - p_top) / (w.g * (w.d - w.h_r + x[..., 0])))
 
     def reference_density(self, h, rho_mean):
         """Rig density ``rho_a`` whose column has the depth-mean density ``rho_mean`` at level ``h``.
@@ -406,27 +393,28 @@ class CompressibleModel:
     # --- measurement Jacobians ------------------------------------------------
     def H_pout(self, x):
         """Row ``d p_out/dx``: ``[dp_out/dh, dp_out/drho_a, 0 .., 0]``."""
-        row = np.zeros(self.n)
-        _, row[0], row[1] = self._riser(x)
+        row = np.zeros(np.shape(x))
+        _, row[..., 0], row[..., 1] = self._riser(x)
         return row
 
     def H_bhp(self, x, q_in):
         """Row ``d p_bhp/dx``: hydrostatic terms, ``dF/dtheta = phi(q_bit)``, ``dF/dq_bit - rho_a I_a/tau``."""
         i = self.i_qbit
-        row = np.zeros(self.n)
-        _, row[0], row[1] = self._annulus(x)
-        row[1] += self.annulus_inertia * (q_in - x[i]) / self.tau
-        row[2:i] = self.friction.grad(x[i])
-        row[i] = _friction_slope(self.friction, x[i], x[2:i]) - x[1] * self.annulus_inertia / self.tau
+        x = np.asarray(x, dtype=float)
+        row = np.zeros(np.broadcast_shapes(np.shape(x)[:-1], np.shape(q_in)) + (self.n,))
+        _, row[..., 0], row[..., 1] = self._annulus(x)
+        row[..., 1] += self.annulus_inertia * (q_in - x[..., i]) / self.tau
+        row[..., 2:i] = self.friction.grad(x[..., i])
+        row[..., i] = self.friction.slope(x[..., i], x[..., 2:i]) - x[..., 1] * self.annulus_inertia / self.tau
         return row
 
     def measure(self, x, q_in):
-        """Both measurements ``[p_out, p_bhp]``, Pa."""
-        return np.array([self.p_out(x), self.bhp(x, q_in)])
+        """Both measurements ``[p_out, p_bhp]``, Pa, shape ``(..., 2)``."""
+        return np.stack(np.broadcast_arrays(self.p_out(x), self.bhp(x, q_in)), axis=-1)
 
     def H(self, x, q_in):
-        """Measurement Jacobian (2 x n)."""
-        return np.vstack([self.H_pout(x), self.H_bhp(x, q_in)])
+        """Measurement Jacobian, shape ``(..., 2, n)``."""
+        return np.stack(np.broadcast_arrays(self.H_pout(x), self.H_bhp(x, q_in)), axis=-2)
 
     # --- the size of the effect ----------------------------------------------------
     @staticmethod

@@ -1,7 +1,10 @@
 """The friction family of thesis chapter 4.
 
 Every model is linear in its parameters, ``F(q; theta) = phi(q) . theta``, so the
-derivative with respect to the parameters is the basis vector ``phi(q)``:
+derivative with respect to the parameters is the basis vector ``phi(q)``. Each
+model evaluates on arrays of flows (and parameters with a leading runs axis),
+so the single filter, the batched filter, the plants and the Fisher
+information share this one copy of each model:
 
 ===================  ==================================  ===========================
 name                 F(q)                                parameters
@@ -36,9 +39,13 @@ Q_REF = 1000.0 * units.M3S_PER_LPM
 
 
 class FrictionModel:
-    """Base class: ``F(q; theta) = phi(q) @ theta``.
+    """Base class: ``F(q; theta) = phi(q) . theta``.
 
-    Subclasses define ``names`` and :meth:`basis`.
+    Subclasses define ``names``, :meth:`basis` and :meth:`slope`. Every method
+    evaluates on arrays: ``q`` of any shape ``(...)`` gives a basis of shape
+    ``(..., n)``; ``theta`` of shape ``(n,)`` or ``(..., n)`` (a leading runs
+    axis) broadcasts against it. A scalar ``q`` with a 1-D ``theta`` gives a
+    Python float from :meth:`value` and :meth:`slope`.
     """
 
     names = ()
@@ -49,16 +56,21 @@ class FrictionModel:
         return len(self.names)
 
     def basis(self, q):
-        """Basis vector ``phi(q)`` (length ``n``), so that ``F = phi(q) @ theta``."""
+        """Basis ``phi(q)``, shape ``q.shape + (n,)``, so that ``F = phi(q) . theta``."""
         raise NotImplementedError
 
     def value(self, q, theta):
-        """Friction pressure ``F(q; theta)`` in Pa."""
-        return float(self.basis(q) @ np.asarray(theta, dtype=float))
+        """Friction pressure ``F(q; theta) = phi(q) . theta`` in Pa."""
+        theta = np.asarray(theta, dtype=float)
+        return scalar_or_array(np.einsum("...i,...i->...", self.basis(q), theta))
 
     def grad(self, q, theta=None):
-        """Derivative ``dF/dtheta`` (length ``n``); independent of ``theta``."""
+        """Derivative ``dF/dtheta = phi(q)``, shape ``q.shape + (n,)``; independent of ``theta``."""
         return self.basis(q)
+
+    def slope(self, q, theta):
+        """Flow derivative ``dF/dq`` at ``q``, Pa per m^3/s."""
+        raise NotImplementedError
 
     @property
     def scale(self):
@@ -74,10 +86,24 @@ class FrictionModel:
     def fit(self, q, F):
         """Least-squares fit of the parameters to samples ``F(q)`` (scipy.linalg.lstsq)."""
         from scipy.linalg import lstsq
-        q = np.asarray(q, dtype=float)
-        Phi = np.array([self.basis(qi) for qi in q])
-        theta, *_ = lstsq(Phi, np.asarray(F, dtype=float))
+        theta, *_ = lstsq(self.basis(np.asarray(q, dtype=float)), np.asarray(F, dtype=float))
         return theta
+
+
+def scalar_or_array(a):
+    """A 0-d result as a Python float, anything else as it is."""
+    return float(a) if np.ndim(a) == 0 else a
+
+
+def _first_parameter(q, theta):
+    """``theta[..., 0]`` broadcast to the shape of ``q``: the slope of the models linear in ``q``."""
+    t = np.asarray(theta, dtype=float)[..., 0]
+    return scalar_or_array(np.broadcast_to(t, np.broadcast_shapes(np.shape(q), t.shape)))
+
+
+def _stack(*cols):
+    """Basis columns (arrays of one shape, or scalars) stacked on a last axis."""
+    return np.stack(np.broadcast_arrays(*cols), axis=-1)
 
 
 class Linear(FrictionModel):
@@ -86,7 +112,10 @@ class Linear(FrictionModel):
     names = ("Fa",)
 
     def basis(self, q):
-        return np.array([q])
+        return np.asarray(q, dtype=float)[..., None]
+
+    def slope(self, q, theta):
+        return _first_parameter(q, theta)
 
     def from_linear(self, F_a):
         return np.array([F_a])
@@ -98,7 +127,11 @@ class Affine(FrictionModel):
     names = ("Fa1", "Fa2")
 
     def basis(self, q):
-        return np.array([q, 1.0])
+        q = np.asarray(q, dtype=float)
+        return _stack(q, 1.0)
+
+    def slope(self, q, theta):
+        return _first_parameter(q, theta)
 
     def from_linear(self, F_a):
         return np.array([F_a, 0.0])
@@ -110,7 +143,11 @@ class Quadratic(FrictionModel):
     names = ("Fa1", "Fa2")
 
     def basis(self, q):
-        return np.array([q * q, 1.0])
+        q = np.asarray(q, dtype=float)
+        return _stack(q * q, 1.0)
+
+    def slope(self, q, theta):
+        return scalar_or_array(2.0 * np.asarray(theta, dtype=float)[..., 0] * np.asarray(q, dtype=float))
 
     def from_linear(self, F_a):
         # Fa1 q^2 + Fa2 with slope F_a and value F_a*Q_REF at Q_REF
@@ -124,7 +161,12 @@ class FullQuadratic(FrictionModel):
     names = ("Fa1", "Fa2", "Fa3")
 
     def basis(self, q):
-        return np.array([q * q, q, 1.0])
+        q = np.asarray(q, dtype=float)
+        return _stack(q * q, q, 1.0)
+
+    def slope(self, q, theta):
+        t = np.asarray(theta, dtype=float)
+        return scalar_or_array(2.0 * t[..., 0] * np.asarray(q, dtype=float) + t[..., 1])
 
     def from_linear(self, F_a):
         return np.array([0.0, F_a, 0.0])
@@ -151,14 +193,28 @@ class PiecewiseLinear(FrictionModel):
         self.breakpoints = b
         self.names = tuple(f"F{i}" for i in range(b.size))
 
+    def _segment(self, q):
+        b = self.breakpoints
+        return np.clip(np.searchsorted(b, q, side="right") - 1, 0, b.size - 2)
+
     def basis(self, q):
         b = self.breakpoints
-        j = int(np.clip(np.searchsorted(b, q, side="right") - 1, 0, b.size - 2))
+        q = np.asarray(q, dtype=float)
+        j = self._segment(q)
         w = (q - b[j]) / (b[j + 1] - b[j])
-        phi = np.zeros(b.size)
-        phi[j] = 1.0 - w
-        phi[j + 1] = w
+        phi = np.zeros(q.shape + (b.size,))
+        np.put_along_axis(phi, j[..., None], (1.0 - w)[..., None], axis=-1)
+        np.put_along_axis(phi, j[..., None] + 1, w[..., None], axis=-1)
         return phi
+
+    def slope(self, q, theta):
+        b, t = self.breakpoints, np.asarray(theta, dtype=float)
+        j = self._segment(np.asarray(q, dtype=float))
+        shape = np.broadcast_shapes(j.shape, t.shape[:-1])
+        tt = np.broadcast_to(t, shape + t.shape[-1:])
+        jj = np.broadcast_to(j, shape)[..., None]
+        rise = np.take_along_axis(tt, jj + 1, -1)[..., 0] - np.take_along_axis(tt, jj, -1)[..., 0]
+        return scalar_or_array(rise / (b[j + 1] - b[j]))
 
     @property
     def scale(self):

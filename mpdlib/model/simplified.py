@@ -22,11 +22,18 @@ and the rest of the thesis use ``q_in - q_out``, as here.
 
 import numpy as np
 
+from mpdlib.model.friction import scalar_or_array
 from mpdlib.params import check_system
 
 
 class SimplifiedModel:
     """Design model of the AGR or ORS system with a given friction model.
+
+    Every function evaluates on arrays: a state ``x`` of shape ``(n,)`` or
+    ``(..., n)`` (a leading runs or time axis) gives pressures of shape ``(...)``
+    and Jacobian rows of shape ``(..., n)``; flows broadcast against the leading
+    axes. This is the only copy of eqs 3.2-3.7 in the library: the single and
+    batched filters, the design plant and the Fisher information all call it.
 
     Parameters
     ----------
@@ -40,62 +47,64 @@ class SimplifiedModel:
         self.well = well
         self.friction = friction
         self.n = 2 + friction.n
+        self.state_names = ("h", "rho_a", *friction.names)
         # seawater column above the mud only in AGR; in ORS it is air at p0
         self._rho_w = well.rho_w if self.system == "agr" else 0.0
 
     def dhdt(self, q_in, q_out, q_fill=0.0):
         """Level rate, eq. 3.2 (AGR) / 3.5 (ORS); AGR has no fill pump."""
-        if self.system == "agr" and q_fill != 0.0:
+        if self.system == "agr" and np.any(np.asarray(q_fill) != 0.0):
             raise ValueError(f"q_fill = {q_fill!r}: the AGR system has no fill pump; allowed value 0")
         return (q_in + q_fill - q_out) / self.well.A
 
     def f(self, x, u):
         """Augmented state derivative ``f(x, u)`` of sections 5.1/5.2: ``[dh/dt, 0, 0, ...]``."""
-        dx = np.zeros(self.n)
-        dx[0] = self.dhdt(*u)
+        dx = np.zeros(np.shape(x))
+        dx[..., 0] = self.dhdt(*u)
         return dx
 
     def dfdx(self, x, u):
         """Jacobian ``F = df/dx`` of sections 5.1/5.2 (all zeros for this model)."""
-        return np.zeros((self.n, self.n))
+        return np.zeros(np.shape(x) + (self.n,))
 
     def p_out(self, x):
         """Pressure at the extraction pump, eq. 3.3 (AGR) / 3.6 (ORS), Pa."""
         w = self.well
-        h, rho_a = x[0], x[1]
-        return self._rho_w * w.g * (w.h_r - h) + rho_a * w.g * h + w.p0
+        h, rho_a = x[..., 0], x[..., 1]
+        return scalar_or_array(self._rho_w * w.g * (w.h_r - h) + rho_a * w.g * h + w.p0)
 
     def hydrostatic_bhp(self, x):
         """Bottom-hole pressure without friction, Pa."""
         w = self.well
-        h, rho_a = x[0], x[1]
-        return self._rho_w * w.g * (w.h_r - h) + w.p0 + rho_a * w.g * (w.d + h - w.h_r)
+        h, rho_a = x[..., 0], x[..., 1]
+        return scalar_or_array(self._rho_w * w.g * (w.h_r - h) + w.p0 + rho_a * w.g * (w.d + h - w.h_r))
 
     def bhp(self, x, q_in):
         """Bottom-hole pressure, eq. 3.4 (AGR) / 3.7 (ORS), Pa."""
-        return self.hydrostatic_bhp(x) + self.friction.value(q_in, x[2:])
+        return self.hydrostatic_bhp(x) + self.friction.value(q_in, x[..., 2:])
 
     def H_pout(self, x):
         """Row ``d p_out / dx``: ``[(rho_a - rho_w) g, g h, 0 ...]`` (sections 5.1/5.2)."""
         w = self.well
-        row = np.zeros(self.n)
-        row[0] = (x[1] - self._rho_w) * w.g
-        row[1] = w.g * x[0]
+        row = np.zeros(np.shape(x))
+        row[..., 0] = (x[..., 1] - self._rho_w) * w.g
+        row[..., 1] = w.g * x[..., 0]
         return row
 
     def H_bhp(self, x, q_in):
         """Row ``d p_bhp / dx``: ``[(rho_a - rho_w) g, (d + h - h_r) g, dF/dtheta]`` (5.1/5.2)."""
         w = self.well
-        row = np.zeros(self.n)
-        row[0] = (x[1] - self._rho_w) * w.g
-        row[1] = (w.d + x[0] - w.h_r) * w.g
-        row[2:] = self.friction.grad(q_in)
+        phi = self.friction.grad(q_in)
+        row = np.zeros(np.broadcast_shapes(np.shape(x)[:-1], phi.shape[:-1]) + (self.n,))
+        row[..., 0] = (x[..., 1] - self._rho_w) * w.g
+        row[..., 1] = (w.d + x[..., 0] - w.h_r) * w.g
+        row[..., 2:] = phi
         return row
 
     def measure(self, x, q_in):
-        """Both measurements ``h(x) = [p_out, p_bhp]`` of section 5.1, Pa."""
-        return np.array([self.p_out(x), self.bhp(x, q_in)])
+        """Both measurements ``h(x) = [p_out, p_bhp]`` of section 5.1, Pa, shape ``(..., 2)``."""
+        return np.stack(np.broadcast_arrays(self.p_out(x), self.bhp(x, q_in)), axis=-1)
 
     def H(self, x, q_in):
-        """Measurement Jacobian ``H = dh/dx`` (2 x n) of section 5.1/5.2."""
-        return np.vstack([self.H_pout(x), self.H_bhp(x, q_in)])
+        """Measurement Jacobian ``H = dh/dx``, shape ``(..., 2, n)``, of section 5.1/5.2."""
+        return np.stack(np.broadcast_arrays(self.H_pout(x), self.H_bhp(x, q_in)), axis=-2)
