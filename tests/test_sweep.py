@@ -232,3 +232,21 @@ def test_table_is_locked_while_a_sweep_writes(tmp_path):
     finally:
         t.close()
     sweep._Table(tmp_path / "t.jsonl").close()
+
+
+# ---------------------------------------------------------------- the package's API
+def test_package_reexports_the_current_studies_and_hashes_all_of_mpdlib():
+    import hashlib
+    from pathlib import Path
+
+    import mpdlib
+    register_study("reexport-check", die_once)
+    assert "reexport-check" in sweep.STUDIES                  # follows register_study (rebinds it in .grid)
+    from mpdlib.studies.sweep import STUDIES
+    assert STUDIES == sweep.grid.STUDIES
+    root = Path(mpdlib.__file__).resolve().parent             # the whole package, not just mpdlib/studies
+    h = hashlib.sha256()
+    for p in sorted(root.rglob("*.py")):
+        h.update(str(p.relative_to(root)).encode())
+        h.update(p.read_bytes())
+    assert sweep.code_hash() == h.hexdigest()[:12]
