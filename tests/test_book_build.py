@@ -1,9 +1,10 @@
 """The book pipeline: tools/run_chapter.py, tools/studies.py and the HTML build.
 
 ``test_book_builds_offline`` (marker ``book``) executes every chapter of the
-studies file as a short smoke run in a temporary copy of the book and builds the
-HTML with warnings as errors; the other tests are fast and use throwaway
-notebooks.
+studies file as a short smoke run in a temporary copy of the book, checks the
+library files each chapter recorded for make (and what ``make -n -W <module>``
+would re-run), and builds the HTML with warnings as errors; the other tests are
+fast and use throwaway notebooks (tests/test_chapter_deps.py: the recorded deps).
 """
 
 from __future__ import annotations
@@ -67,6 +68,36 @@ def write_notebook(path: Path, body: str, params: str = 'chapter_id = "x"\nout_d
 
 def write_studies(path: Path, chapters: dict):
     path.write_text(yaml.safe_dump({"chapters": chapters}, sort_keys=False))
+
+
+def read_deps(path: Path):
+    """A chapter's deps file: (target, [prerequisites], {targets of the empty rules})."""
+    rules = [line.split(":", 1) for line in path.read_text().splitlines()
+             if line.strip() and not line.startswith("#")]
+    (target, prereqs), rest = rules[0], rules[1:]
+    assert all(not r.strip() for _, r in rest), f"{path}: only the first rule has prerequisites"
+    return target.strip(), prereqs.split(), {t.strip() for t, _ in rest}
+
+
+MAKE = shutil.which("make")
+
+
+def make_plan(book: Path, build: Path, studies: Path, *args, goal="book", date_now=True):
+    """The chapters ``make -n <args> <goal>`` would execute, for this book/build/studies.
+
+    With ``date_now`` the executed notebooks are first dated now, so that neither an
+    override run (dated 1970) nor a library file someone edited since the chapters ran
+    plans a chapter: what is planned is what the deps files and ``args`` (-W) say.
+    """
+    if date_now:
+        for nb in book.glob("*.ipynb"):
+            os.utime(nb)
+    env = {k: v for k, v in os.environ.items()  # not the jobserver or flags of a calling make
+           if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES")}
+    r = run([MAKE, "-C", REPO, "--no-print-directory", "-n", *args, goal,
+             f"BOOK={book}", f"BUILD={build}", f"STUDIES={studies}"], env=env, timeout=120)
+    assert r.returncode == 0, f"make -n failed:\n{r.stdout}\n{r.stderr}"
+    return set(re.findall(r"tools/run_chapter\.py '?([A-Za-z0-9_-]+)", r.stdout))
 
 
 # --------------------------------------------------------------------------- fast
@@ -240,6 +271,21 @@ def test_book_builds_offline(tmp_path):
         for cid, r in list(pool.map(execute, first)) + [execute(c) for c in later]:
             assert r.returncode == 0, f"chapter {cid} failed:\n{r.stdout}\n{r.stderr}"
 
+    # every chapter recorded the library files it imported, for make
+    deps = {}
+    for cid in chapters:
+        dfile = build / "deps" / f"{cid}.d"
+        assert dfile.is_file(), f"chapter {cid} wrote no deps file"
+        target, prereqs, empty = read_deps(dfile)
+        assert target == os.path.relpath(book / f"{cid}.ipynb", REPO)
+        assert set(prereqs) <= empty and all((REPO / f).is_file() for f in prereqs)
+        deps[cid] = set(prereqs)
+    assert all("mpdlib/__init__.py" in deps[c] for c in chapters if deps[c]), "imports not recorded"
+    control = {cid: sorted(f for f in deps[cid] if f.startswith("mpdlib/control/"))
+               for cid in chapters if chapters[cid]["notebook"] == "estimation.md"}
+    assert not any(control.values()), (
+        f"estimation chapters import the control package: {({c: f for c, f in control.items() if f})}")
+
     r = run([JUPYTER_BOOK, "build", book, "--all", "-W", "-n", "--keep-going"])
     assert r.returncode == 0, f"HTML build failed:\n{r.stdout[-5000:]}\n{r.stderr[-5000:]}"
 
@@ -254,3 +300,24 @@ def test_book_builds_offline(tmp_path):
     pages_with_math = [p.name for p in html.glob("*.html")
                        if re.search(r'<script[^>]+src="_static/mathjax/tex-chtml\.js', p.read_text())]
     assert pages_with_math, "no page loads the local MathJax"
+
+    # make plans exactly the chapters that imported an edited module, and those that
+    # read their results (`after:`)
+    if MAKE is None:
+        return
+    assert make_plan(book, build, STUDIES) == set()
+
+    def importers(path):
+        out = set()
+        for cid in chapters:  # `after:` names only earlier chapters
+            if path in deps[cid] or out & set(chapters[cid].get("after", [])):
+                out.add(cid)
+        return out
+
+    for module in ("mpdlib/control/pi.py", "mpdlib/report/plotting.py"):
+        if not (REPO / module).is_file():
+            continue  # renamed by a refactoring
+        planned = make_plan(book, build, STUDIES, "-W", module)
+        assert planned == importers(module), module
+        if module == "mpdlib/control/pi.py":
+            assert not {c for c in planned if chapters[c]["notebook"] == "estimation.md"}

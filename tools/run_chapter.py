@@ -23,6 +23,15 @@ so that no stale page is published, and the exit status is 1.
 
 A run with ``--params`` overrides leaves the executed notebook dated 1970, so the
 next ``make book`` re-executes it from the studies entry alone.
+
+Dependencies: a last cell, appended to the notebook before it runs, records which
+files under the repository's ``mpdlib/`` the kernel imported (``sys.modules``).
+After a successful run (with or without overrides) they are written, atomically and
+before the notebook is moved into place, to ``<build-dir>/deps/<id>.d`` in make
+syntax (gcc ``-MD -MP`` style, see ``studies.deps_mk``); the Makefile includes these
+files, so editing a library module re-executes only the chapters that imported it.
+The recording cell prints nothing and is removed from the executed notebook.  A
+failed run deletes the deps file with the chapter's other outputs.
 """
 
 from __future__ import annotations
@@ -152,6 +161,80 @@ def namespace_labels(nb, cid: str) -> list[str]:
     return sorted(labels)
 
 
+DEPS_TAG = "record-mpdlib-imports"  # the recording cell; removed from the executed notebook
+
+DEPS_CELL = """\
+def __record_mpdlib_imports(root, out):
+    # tools/run_chapter.py: the files under mpdlib/ this kernel imported (not on the page)
+    import json, os, sys
+    roots = {os.path.abspath(root), os.path.realpath(root)}
+    inside, elsewhere = set(), set()
+    for name, module in list(sys.modules.items()):
+        try:
+            path = getattr(module, "__file__", None)
+        except Exception:
+            continue
+        if not isinstance(path, str):
+            continue
+        for p in (os.path.abspath(path), os.path.realpath(path)):
+            r = next((r for r in roots if p.startswith(r + os.sep)), None)
+            if r is not None:
+                inside.add(os.path.relpath(p, r).replace(os.sep, "/"))
+                break
+        else:
+            if name == "mpdlib" or name.startswith("mpdlib."):
+                elsewhere.add(path)
+    with open(out + ".tmp", "w") as f:
+        json.dump({"files": sorted(inside), "elsewhere": sorted(elsewhere)}, f)
+    os.replace(out + ".tmp", out)
+__record_mpdlib_imports(%(root)r, %(out)r)
+del __record_mpdlib_imports
+"""
+
+
+def add_deps_cell(nb, record: Path) -> None:
+    """Append the cell that writes the kernel's mpdlib imports to ``record`` (JSON)."""
+    import nbformat
+
+    src = DEPS_CELL % {"root": str(S.REPO / "mpdlib"), "out": str(record)}
+    nb.cells.append(nbformat.v4.new_code_cell(src, metadata={"tags": [DEPS_TAG, "remove-cell"]}))
+
+
+def remove_deps_cell(path: Path) -> None:
+    """Drop the recording cell from the executed notebook."""
+    import nbformat
+
+    nb = nbformat.read(str(path), as_version=4)
+    nb.cells = [c for c in nb.cells if DEPS_TAG not in c.get("metadata", {}).get("tags", [])]
+    nbformat.write(nb, str(path))
+
+
+def all_library_files() -> list[Path]:
+    root = S.REPO / "mpdlib"
+    return sorted(p for p in root.rglob("*.py") if "__pycache__" not in p.parts)
+
+
+def imported_files(cid: str, record: Path) -> list[Path]:
+    """The files under mpdlib/ the kernel imported, from the recording cell's JSON.
+
+    Conservatively every ``.py`` file under mpdlib/ when the record is missing, or
+    when the kernel imported an ``mpdlib`` module from outside this repository (then
+    it did not run this checkout's library and its imports say nothing about it).
+    """
+    try:
+        data = json.loads(record.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        print(f"run_chapter: {cid}: warning: no record of the imported mpdlib files ({exc}); "
+              "the chapter depends on all of mpdlib/", file=sys.stderr)
+        return all_library_files()
+    if data.get("elsewhere"):
+        print(f"run_chapter: {cid}: warning: the kernel imported mpdlib from outside "
+              f"{S.REPO / 'mpdlib'}: {', '.join(data['elsewhere'])}; "
+              "the chapter depends on all of mpdlib/", file=sys.stderr)
+        return all_library_files()
+    return [S.REPO / "mpdlib" / f for f in data["files"]]
+
+
 RESERVED = ("chapter_id", "out_dir")  # always set by this script
 
 
@@ -239,8 +322,8 @@ def hide_injected_cell(path: Path) -> None:
     nbformat.write(nb, str(path))
 
 
-def remove_outputs(cid: str, book_dir: Path) -> None:
-    for p in S.chapter_outputs(cid, book_dir):
+def remove_outputs(cid: str, book_dir: Path, build_dir: Path) -> None:
+    for p in S.chapter_outputs(cid, book_dir) + [S.deps_file(build_dir, cid)]:
         if p.exists():
             p.unlink()
             print(f"run_chapter: removed {p}", file=sys.stderr)
@@ -288,7 +371,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         check_names(entry["parameters"], allowed, f"studies file {studies.name}", cid)
     except S.StudiesError:
         # ... but a chapter whose studies entry cannot run is not published
-        remove_outputs(cid, book_dir)
+        remove_outputs(cid, book_dir, build_dir)
         raise
     if check_only:
         return 0
@@ -303,6 +386,10 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
 
     target = book_dir / f"{cid}.ipynb"
     tmp = book_dir / f".{cid}.{os.getpid()}.tmp.ipynb"
+    deps = S.deps_file(build_dir, cid)
+    deps.parent.mkdir(parents=True, exist_ok=True)
+    record = deps.with_name(f".{cid}.{os.getpid()}.imports.json")
+    add_deps_cell(nb, record)
     shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir",))
     print(f"run_chapter: {cid}: {source.name} [{shown}]", flush=True)
 
@@ -315,13 +402,19 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     except BaseException as exc:  # noqa: BLE001 (includes KeyboardInterrupt)
         seconds = time.perf_counter() - t0
         tmp.unlink(missing_ok=True)
+        record.unlink(missing_ok=True)
         print_failure(cid, exc)
-        remove_outputs(cid, book_dir)
+        remove_outputs(cid, book_dir, build_dir)
         (build_dir / "times" / f"{cid}.json").unlink(missing_ok=True)
         print(f"run_chapter: {cid}: failed after {seconds:.1f} s", file=sys.stderr)
         return 1
     seconds = time.perf_counter() - t0
+    # the deps file before the notebook is last written and moved into place: make
+    # must not see it newer than the notebook, nor a notebook without its deps
+    S.write_if_different(deps, S.deps_mk(cid, book_dir, imported_files(cid, record)))
+    record.unlink(missing_ok=True)
     hide_injected_cell(tmp)
+    remove_deps_cell(tmp)
     seed = params.get("seed", allowed.get("seed"))  # the studies value, else the notebook's default
     add_provenance(tmp, provenance_markdown(cid, source, params, overrides, seconds, book_dir, seed))
     os.replace(tmp, target)
