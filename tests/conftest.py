@@ -9,7 +9,7 @@ import pytest
 sys.path.insert(0, os.path.dirname(__file__))   # for tests/textbook_ekf.py
 
 from mpdlib import units  # noqa: E402
-from mpdlib.model.friction import make_friction  # noqa: E402
+from mpdlib.registry import make_friction  # noqa: E402
 
 EPS = np.finfo(float).eps
 

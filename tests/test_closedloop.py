@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from mpdlib.studies.control import ControlConfig, _split, run_control, tracking_reference
+from mpdlib.control.allocation import split
+from mpdlib.control.reference import tracking_reference
+from mpdlib.studies.control import ControlConfig, run_control
 
 
 def test_tracking_reference_staircase():
@@ -14,9 +16,9 @@ def test_tracking_reference_staircase():
 
 
 def test_ors_split_runs_one_pump_at_a_time():
-    assert _split("ors", 0.01) == (0.01, 0.0)
-    assert _split("ors", -0.01) == (0.0, 0.01)
-    assert _split("agr", 0.01) == (0.01, 0.0)
+    assert split("ors", 0.01) == (0.01, 0.0)
+    assert split("ors", -0.01) == (0.0, 0.01)
+    assert split("agr", 0.01) == (0.01, 0.0)
 
 
 @pytest.mark.parametrize("system, scenario, feedback", [
@@ -59,9 +61,36 @@ def test_tracking_step_saturates_and_moves_bhp_at_the_riser_rate():
 def test_bad_control_inputs_refused():
     with pytest.raises(ValueError, match=r"scenario = 'kick' is not allowed"):
         ControlConfig(scenario="kick")
-    with pytest.raises(ValueError, match=r"feedforward = True is only defined for scenario = 'connection'"):
-        ControlConfig(feedforward=True)
+    with pytest.raises(ValueError, match=r"feedforward = True is ignored with scenario = 'tracking'"):
+        ControlConfig.from_params(feedforward=True)
+    with pytest.raises(ValueError, match=r"warmup_s = 0.7 s must be a whole multiple of Ts_s = 0.5 s"):
+        ControlConfig(Ts_s=0.5, warmup_s=0.7)
     with pytest.raises(ValueError, match=r"unknown control parameter name\(s\) \['Kp'\]"):
         run_control(Kp=1.0)
     with pytest.raises(ValueError, match=r"initial set point 1680 bar is out of reach"):
         run_control(system="agr", t_end_s=10.0, wellsim_cells=20, warmup_s=0.0)   # calibrated AGR mud: too light
+
+
+@pytest.mark.parametrize("feedback", ["measured", "estimated"])
+def test_sample_time_is_honoured_by_every_part(feedback):
+    """The same ORS set-point step at Ts = 0.5, 1 and 2 s: plant, sensors, filter and PI all step Ts.
+
+    The SIMC tuning is continuous-time (tau_c = 300 s >> Ts), so the true BHP follows
+    nearly the same path at every sample time; a part stuck at 1 s (the telemetry or
+    the rollback horizon, as before this test existed) would change the estimated-BHP
+    run's arrivals and its error by far more than this.
+    """
+    runs = {Ts: run_control(system="ors", scenario="tracking", feedback=feedback, step_every_s=500.0,
+                            t_end_s=800.0, wellsim_cells=30, warmup_s=60.0, Ts_s=Ts) for Ts in (0.5, 1.0, 2.0)}
+    ref = runs[1.0].table
+    for Ts, r in runs.items():
+        t = r.table
+        assert t["t_s"][1] - t["t_s"][0] == Ts and t["t_s"][-1] == 800.0
+        on_t = np.isin(t["t_s"], ref["t_s"])
+        on_ref = np.isin(ref["t_s"], t["t_s"])
+        dev = np.abs(t["bhp_true_bar"][on_t] - ref["bhp_true_bar"][on_ref])
+        assert dev.max() < 0.2, (Ts, dev.max())
+        # the pumps' rate limit holds per second, whatever the step
+        assert np.max(np.abs(np.diff(t["q_out_lpm"]))) <= 1000.0 / 60.0 * Ts + 1e-6
+        if feedback == "estimated":
+            assert r.metrics["est_max_bar"] < 0.5, (Ts, r.metrics["est_max_bar"])

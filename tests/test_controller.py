@@ -16,7 +16,8 @@ import pytest
 from scipy import signal
 from scipy.optimize import brentq
 
-from mpdlib.control.pi import PIController, PITerms, pi_tuning_first_order, pi_tuning_integrator
+from mpdlib.control.pi import PIController, PITerms
+from mpdlib.control.tuning import pi_tuning_first_order, pi_tuning_integrator
 
 # first-order test plant and the pole-zero-cancelling tuning Ti = T, Kp = T / (Kpl tau_c)
 T_PL, K_PL = 20.0, 2.0

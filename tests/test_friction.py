@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.model.friction import Q_REF, PiecewiseLinear, make_friction
+from mpdlib.model.friction import Q_REF, PiecewiseLinear
+from mpdlib.registry import make_friction
 
 from conftest import FRICTIONS, PWL_BREAKPOINTS, assert_jacobian, central_fd, friction_by_name
 

@@ -7,6 +7,7 @@ import pytest
 
 from mpdlib import units
 from mpdlib.analysis.metrics import estimation_metrics, maxabs, rmse, settle_time, steady_mask
+from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig, run_study, save_result
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 
@@ -206,7 +207,7 @@ def test_continuous_bhp_design_model_converges(system, seed, default_run):
     assert abs(m["fqref_err_final_rel"]) < 0.05
     # the initial estimate is off (table 6.2/6.3 vs the truth): convergence is real
     c = StudyConfig(system=system)
-    est, tru = c.initial_estimate(), c.truth()
+    est, tru = build.initial_estimate(c), build.truth(c)
     assert abs(est.h - tru.h) >= 10.0 and abs(est.rho_a - tru.rho_a) >= 10.0
 
 
@@ -236,11 +237,11 @@ def test_mud_pulse_study_stamps_and_gating():
 
 def test_config_defaults_are_the_thesis_tables():
     c = StudyConfig()
-    est = c.initial_estimate()
+    est = build.initial_estimate(c)
     assert (est.h, est.rho_a, est.F_a) == (2120.0, 1850.0, 3.41e7)
-    est = StudyConfig(system="ors").initial_estimate()
+    est = build.initial_estimate(StudyConfig(system="ors"))
     assert (est.h, est.rho_a, est.F_a) == (2020.0, 1880.0, 1.3e8)
-    assert c.well().q_max == pytest.approx(2000.0 / 60000.0)
+    assert build.well(c).q_max == pytest.approx(2000.0 / 60000.0)
 
 
 def test_pout_outage_does_not_shift_later_noise():

@@ -112,7 +112,8 @@ def test_plant_adapter():
     assert set(OUTPUT_KEYS) <= set(o2) and o2["t"] == 1.0
     for k in ("sat_in", "sat_out", "sat_fill"):
         assert isinstance(o2[k], bool)
-    for k in set(OUTPUT_KEYS) - {"sat_in", "sat_out", "sat_fill"}:
+    assert np.isnan(o2["fqref"])    # the well has no linear friction factor to report
+    for k in set(OUTPUT_KEYS) - {"sat_in", "sat_out", "sat_fill", "fqref"}:
         assert np.isfinite(o2[k])
     # reset returns to the initial level and time
     o3 = plant.reset(q, q)

@@ -12,7 +12,7 @@ the same function, so the coefficients they use are the ones shown there.
 import numpy as np
 
 from mpdlib import units
-from mpdlib.model.friction import make_friction
+from mpdlib.registry import make_friction
 from mpdlib.validate import check_positive, check_real
 
 DEFAULT_BREAKPOINTS_LPM = (0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0)

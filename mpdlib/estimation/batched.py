@@ -234,6 +234,14 @@ class BatchedEKF:
         """Covariances in physical units, shape ``(R, n, n)``."""
         return (self._P * np.outer(self.scale, self.scale)[:, :, None]).transpose(2, 0, 1)
 
+    def trace(self):
+        """Per-step quantities beyond the state to record (none)."""
+        return {}
+
+    def summary(self):
+        """Final quantities beyond the state for the metrics (none)."""
+        return {}
+
     def snapshot(self):
         """Copy of all runs' state and covariance."""
         return self._x.copy(), self._P.copy()

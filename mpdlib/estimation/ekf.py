@@ -9,10 +9,12 @@ Discretisation (appendix A.1): forward Euler over the filter step ``dt``::
     x_k^+ = x_k^- + K [y_k - h(x_k^-)]                     (A.24)
     P_k^+ = (I - K H) P^- (I - K H)^T + K R K^T            (Joseph form of A.25)
 
-For the models of chapter 3 the dynamics are linear (``df/dx = 0``), so Euler is
-exact under zero-order-hold flows. A model that provides ``fd(x, u, dt)`` and
-``Fd(x, u, dt)`` (:class:`~mpdlib.model.compressible.CompressibleModel`, whose bit-flow
-lag Euler would integrate poorly) is stepped with its own exact discretisation. The Joseph update is filterpy's own; after each
+Every design model provides its own step ``fd(x, u, dt)`` and its Jacobian
+``Fd``. For the models of chapter 3 the dynamics are linear (``df/dx = 0``), so
+the Euler step above is exact under zero-order-hold flows and is what
+:meth:`SimplifiedModel.fd <mpdlib.model.simplified.SimplifiedModel.fd>` returns;
+:class:`~mpdlib.model.compressible.CompressibleModel`, whose bit-flow lag Euler
+would integrate poorly, returns its exact discretisation. The Joseph update is filterpy's own; after each
 step ``P`` is also symmetrised, ``P <- (P + P^T)/2``.
 
 State scaling
@@ -32,7 +34,71 @@ from filterpy.kalman import ExtendedKalmanFilter
 from mpdlib.validate import check_positive, check_real
 
 
-class AugmentedEKF(ExtendedKalmanFilter):
+SLOTS = ("pout", "bhp")
+"""The measurement slots of :meth:`ScaledFilter.innovation`: p_out, then BHP."""
+
+
+class ScaledFilter:
+    """What every single-run filter of this package shares: the scaled state and its views.
+
+    The filter keeps ``x`` (scaled, shape ``(n, 1)`` or ``(n,)``), ``P`` (scaled),
+    ``scale`` and ``model``; after :meth:`update_many` it keeps filterpy's
+    innovation ``y`` and its covariance ``S`` for the kinds in ``last_kinds``.
+    """
+
+    last_kinds = ()
+
+    # --- snapshots for rollback (mpdlib.estimation.fusion) ------------------
+    def snapshot(self):
+        """Copy of the filter's state and covariance."""
+        return self.x.copy(), self.P.copy()
+
+    def restore(self, snap):
+        """Reset the filter to a :meth:`snapshot`."""
+        self.x, self.P = snap[0].copy(), snap[1].copy()
+
+    # --- physical views -------------------------------------------------
+    @property
+    def x_phys(self):
+        """Current estimate in physical units (1-D)."""
+        return np.ravel(self.x) * self.scale
+
+    @property
+    def P_phys(self):
+        """Current covariance in physical units."""
+        return self.P * np.outer(self.scale, self.scale)
+
+    def predict_bhp(self, q_in):
+        """BHP estimate from the current state at main-pump flow ``q_in``, Pa."""
+        return self.model.bhp(self.x_phys, q_in)
+
+    def predict_pout(self):
+        """p_out estimate from the current state, Pa."""
+        return self.model.p_out(self.x_phys)
+
+    def innovation(self):
+        """Innovation and its covariance of the last update over the slots :data:`SLOTS`, Pa and Pa^2.
+
+        Returns ``(y (2,), S (2, 2))``, NaN where that measurement was not fused
+        (all NaN after a step without measurements).
+        """
+        y, S = np.full(2, np.nan), np.full((2, 2), np.nan)
+        idx = [SLOTS.index(k) for k in self.last_kinds]
+        if idx:
+            y[idx] = np.ravel(self.y)
+            S[np.ix_(idx, idx)] = self.S
+        return y, S
+
+    def trace(self):
+        """Per-step quantities beyond the state to record (none for a single filter)."""
+        return {}
+
+    def summary(self):
+        """Final quantities beyond the state for the run's metrics (none for a single filter)."""
+        return {}
+
+
+class AugmentedEKF(ScaledFilter, ExtendedKalmanFilter):
     """Augmented EKF for ``[h, rho_a, theta]`` of a :class:`~mpdlib.model.simplified.SimplifiedModel`.
 
     Parameters
@@ -78,42 +144,15 @@ class AugmentedEKF(ExtendedKalmanFilter):
         self.sigma_pout = check_positive("sigma_pout", sigma_pout, "Pa")
         self.sigma_bhp = check_positive("sigma_bhp", sigma_bhp, "Pa")
 
-    # --- snapshots for rollback (mpdlib.estimation.fusion) ----------------------------
-    def snapshot(self):
-        """Copy of the filter's state and covariance."""
-        return self.x.copy(), self.P.copy()
-
-    def restore(self, snap):
-        """Reset the filter to a :meth:`snapshot`."""
-        self.x, self.P = snap[0].copy(), snap[1].copy()
-
-    # --- physical views -------------------------------------------------
-    @property
-    def x_phys(self):
-        """Current estimate in physical units (1-D)."""
-        return self.x[:, 0] * self.scale
-
-    @property
-    def P_phys(self):
-        """Current covariance in physical units."""
-        return self.P * np.outer(self.scale, self.scale)
-
     # --- propagation (A.19, A.21) -----------------------------------------
     def predict_x(self, u=0):
-        """Euler step of the augmented model, eq. A.21 / 5.1 (in scaled coordinates)."""
-        if hasattr(self.model, "fd"):  # the model's own (exact) discretisation
-            self.x = (self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
-            return
-        dx = self.model.f(self.x_phys, u) / self.scale
-        self.x = self.x + self.dt * dx.reshape(-1, 1)
+        """The model's own step ``fd`` over ``dt`` (eq. A.21; exact for the models here), in scaled coordinates."""
+        self.x = (self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
 
     def predict(self, u=0):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``."""
         S = np.outer(1.0 / self.scale, self.scale)  # chain rule to the scaled state
-        if hasattr(self.model, "Fd"):
-            self.F = self.model.Fd(self.x_phys, u, self.dt) * S
-        else:
-            self.F = np.eye(self.dim_x) + self.dt * (self.model.dfdx(self.x_phys, u) * S)
+        self.F = self.model.Fd(self.x_phys, u, self.dt) * S
         super().predict(u)
         self.P = 0.5 * (self.P + self.P.T)
         self.P_prior = self.P.copy()
@@ -140,6 +179,7 @@ class AugmentedEKF(ExtendedKalmanFilter):
             and the main-pump flow at the measurement's time stamp (m^3/s; the BHP
             friction depends on it).
         """
+        self.last_kinds = ()
         if not meas:
             return
         kinds = [m[0] for m in meas]
@@ -150,11 +190,4 @@ class AugmentedEKF(ExtendedKalmanFilter):
         self.update(z, lambda xs: self._rows(kinds, q_ins), lambda xs: self._hx(xs, kinds, q_ins), R=R)
         self.P = 0.5 * (self.P + self.P.T)
         self.P_post = self.P.copy()
-
-    def predict_bhp(self, q_in):
-        """BHP estimate from the current state at main-pump flow ``q_in``, Pa."""
-        return self.model.bhp(self.x_phys, q_in)
-
-    def predict_pout(self):
-        """p_out estimate from the current state, Pa."""
-        return self.model.p_out(self.x_phys)
+        self.last_kinds = tuple(kinds)

@@ -99,10 +99,14 @@ class SwitchedEKF:
         for f, s in zip(self.filters, snaps):
             f.restore(s)
 
-    # --- views the runner reads ---------------------------------------------
+    # --- views the loop and the recorder read --------------------------------
     @property
     def model(self):
         return self.ekf.model
+
+    @property
+    def dt(self):
+        return self.ekf.dt
 
     @property
     def x_phys(self):
@@ -111,3 +115,17 @@ class SwitchedEKF:
     @property
     def P_phys(self):
         return self.ekf.P_phys
+
+    def innovation(self):
+        """The active filter's last innovation (see :meth:`mpdlib.estimation.ekf.ScaledFilter.innovation`)."""
+        return self.ekf.innovation()
+
+    def trace(self):
+        """Per-step record: the index of the active filter."""
+        return {"active_filter": self.active}
+
+    def summary(self):
+        """Final friction factor of each band's filter and its standard deviation, Pa/(m^3/s)."""
+        return {"n_switches": self.switches,
+                "fa_bands_final": [float(f.x_phys[2]) for f in self.filters],
+                "fa_bands_std_final": [float(np.sqrt(f.P_phys[2, 2])) for f in self.filters]}

@@ -10,9 +10,9 @@ and ``h`` changes. There are no Jacobians: ``2n + 1`` sigma points are pushed
 through the model.
 
 Propagation
-    ``fx`` is the forward-Euler step ``s + dt f(S s, u) / S`` of eq. A.21, or
-    the model's own exact step ``fd(x, u, dt)`` when it has one
-    (:class:`~mpdlib.model.compressible.CompressibleModel`). Both are linear in the
+    ``fx`` is the model's own step ``fd(x, u, dt)`` in scaled coordinates: the
+    forward-Euler step of eq. A.21 for the simplified model, the exact one for
+    :class:`~mpdlib.model.compressible.CompressibleModel`. Both are linear in the
     state for the models of this project. The unscented transform of a linear map
     is exact, so the UKF's prior equals the EKF's (A.19) to rounding.
 Update
@@ -65,7 +65,7 @@ Rollback
 import numpy as np
 from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter, unscented_transform
 
-from mpdlib.estimation.ekf import AugmentedEKF
+from mpdlib.estimation.ekf import AugmentedEKF, ScaledFilter
 
 ALPHA, BETA, KAPPA = 1.0, 2.0, 0.0
 """Sigma-point parameters of :class:`filterpy.kalman.MerweScaledSigmaPoints` (see module docstring)."""
@@ -95,7 +95,7 @@ def _sqrt_psd(M, c=1.0):
     return U
 
 
-class AugmentedUKF(UnscentedKalmanFilter):
+class AugmentedUKF(ScaledFilter, UnscentedKalmanFilter):
     """Augmented UKF for ``[h, rho_a, theta]``, a drop-in for :class:`~mpdlib.estimation.ekf.AugmentedEKF`.
 
     Parameters are those of :class:`~mpdlib.estimation.ekf.AugmentedEKF`. They are
@@ -130,33 +130,10 @@ class AugmentedUKF(UnscentedKalmanFilter):
         self.sigma_pout, self.sigma_bhp = ref.sigma_pout, ref.sigma_bhp
         self.x, self.P, self.Q = ref.x[:, 0].copy(), ref.P.copy(), ref.Q.copy()
 
-    # --- snapshots for rollback (mpdlib.estimation.fusion) ----------------------------
-    def snapshot(self):
-        """Copy of the filter's state and covariance (all a rollback needs, see module docstring)."""
-        return self.x.copy(), self.P.copy()
-
-    def restore(self, snap):
-        """Reset the filter to a :meth:`snapshot`."""
-        self.x, self.P = snap[0].copy(), snap[1].copy()
-
-    # --- physical views -------------------------------------------------
-    @property
-    def x_phys(self):
-        """Current estimate in physical units (1-D)."""
-        return self.x * self.scale
-
-    @property
-    def P_phys(self):
-        """Current covariance in physical units."""
-        return self.P * np.outer(self.scale, self.scale)
-
     # --- propagation (A.19, A.21 through sigma points) ----------------------
     def _fx(self, s, dt, u):
         """One step of the augmented model for one sigma point, in scaled coordinates."""
-        x = s * self.scale
-        if hasattr(self.model, "fd"):  # the model's own (exact) discretisation
-            return self.model.fd(x, u, dt) / self.scale
-        return s + dt * self.model.f(x, u) / self.scale
+        return self.model.fd(s * self.scale, u, dt) / self.scale
 
     def predict(self, u=0):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``.
@@ -184,6 +161,7 @@ class AugmentedUKF(UnscentedKalmanFilter):
             Entries ``("pout", z, q_in)`` or ``("bhp", z, q_in)``: kind, value in Pa,
             and the main-pump flow at the measurement's time stamp (m^3/s).
         """
+        self.last_kinds = ()
         if not meas:
             return
         kinds = [m[0] for m in meas]
@@ -194,11 +172,4 @@ class AugmentedUKF(UnscentedKalmanFilter):
         self.update(z, R=R, hx=lambda s: self._hx(s, kinds, q_ins))
         self.P = 0.5 * (self.P + self.P.T)
         self.P_post = self.P.copy()
-
-    def predict_bhp(self, q_in):
-        """BHP estimate from the current state at main-pump flow ``q_in``, Pa."""
-        return self.model.bhp(self.x_phys, q_in)
-
-    def predict_pout(self):
-        """p_out estimate from the current state, Pa."""
-        return self.model.p_out(self.x_phys)
+        self.last_kinds = tuple(kinds)

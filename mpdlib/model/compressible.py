@@ -306,6 +306,14 @@ class CompressibleModel:
         F[..., self.i_qbit, self.i_qbit] = a
         return F
 
+    def friction_flow(self, x, q_in):
+        """The flow the friction sees: the bit flow ``q_bit`` of the state (m^3/s)."""
+        return np.asarray(x, dtype=float)[..., self.i_qbit]
+
+    def extra_states(self):
+        """States after the friction parameters, ``{name: index}``: the bit flow."""
+        return {"q_bit": self.i_qbit}
+
     def check_euler_step(self, dt):
         """Refuse forward Euler with step ``dt`` unless ``tau >= 5 dt`` (lag within ~10 %)."""
         if not self.tau >= 5.0 * dt:

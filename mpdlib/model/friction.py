@@ -32,7 +32,7 @@ covariance matrix with h ~ 1e3, a spread of 1e10 in the diagonal.
 import numpy as np
 
 from mpdlib import units
-from mpdlib.validate import check_choice, check_real
+from mpdlib.validate import check_real
 
 Q_REF = 1000.0 * units.M3S_PER_LPM
 """Reference flow for parameter scaling, m^3/s (1000 l/min)."""
@@ -223,19 +223,3 @@ class PiecewiseLinear(FrictionModel):
 
     def from_linear(self, F_a):
         return F_a * self.breakpoints
-
-
-FRICTION_MODELS = ("linear", "affine", "quadratic", "full_quadratic", "piecewise")
-
-
-def make_friction(name, breakpoints=None):
-    """Build a friction model by name; ``breakpoints`` (m^3/s) only for ``"piecewise"``."""
-    check_choice("friction", name, FRICTION_MODELS)
-    if name == "piecewise":
-        if breakpoints is None:
-            raise ValueError("friction = 'piecewise' needs breakpoints (flows in m^3/s)")
-        return PiecewiseLinear(breakpoints)
-    if breakpoints is not None:
-        raise ValueError(f"breakpoints are only used by friction = 'piecewise', not {name!r}")
-    return {"linear": Linear, "affine": Affine, "quadratic": Quadratic,
-            "full_quadratic": FullQuadratic}[name]()

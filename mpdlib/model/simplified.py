@@ -67,11 +67,38 @@ class SimplifiedModel:
         """Jacobian ``F = df/dx`` of sections 5.1/5.2 (all zeros for this model)."""
         return np.zeros(np.shape(x) + (self.n,))
 
+    def fd(self, x, u, dt):
+        """State after ``dt`` s with ``u`` held: ``x + dt f(x, u)``, exact for this model (eq. A.21)."""
+        return np.asarray(x, dtype=float) + dt * self.f(x, u)
+
+    def Fd(self, x, u, dt):
+        """Jacobian of :meth:`fd`: ``I + dt df/dx`` (eq. A.13; the identity here)."""
+        return np.eye(self.n) + dt * self.dfdx(x, u)
+
+    # --- what the estimate means ----------------------------------------------
+    def mean_density(self, x):
+        """Mean annulus density of eq. 3.4/3.7: the state ``rho_a`` itself, kg/m^3."""
+        return np.asarray(x, dtype=float)[..., 1]
+
+    def friction_flow(self, x, q_in):
+        """The flow the friction sees: the main-pump flow ``q_in`` (m^3/s)."""
+        return q_in
+
+    def extra_states(self):
+        """States after the friction parameters, ``{name: index}`` (none here)."""
+        return {}
+
+    # --- measurements -----------------------------------------------------------
     def p_out(self, x):
         """Pressure at the extraction pump, eq. 3.3 (AGR) / 3.6 (ORS), Pa."""
         w = self.well
         h, rho_a = x[..., 0], x[..., 1]
         return scalar_or_array(self._rho_w * w.g * (w.h_r - h) + rho_a * w.g * h + w.p0)
+
+    def level_from_pout(self, p_out, rho_a):
+        """The level at which eq. 3.3 / 3.6 gives ``p_out`` with density ``rho_a``, m (its inverse in ``h``)."""
+        w = self.well
+        return (p_out - w.p0 - self._rho_w * w.g * w.h_r) / ((rho_a - self._rho_w) * w.g)
 
     def hydrostatic_bhp(self, x):
         """Bottom-hole pressure without friction, Pa."""

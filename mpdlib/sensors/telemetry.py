@@ -9,13 +9,15 @@
 * Either sensor can be absent in a list of windows ``[(t0, t1), ...]`` (s): a
   sample whose sampling time lies in ``[t0, t1)`` is lost.
 * Gaussian noise with standard deviations ``sigma_pout`` and ``sigma_bhp`` (Pa) is
-  drawn from a seeded :class:`numpy.random.Generator`.
+  drawn from a seeded :class:`numpy.random.Generator` (one per run for a batch).
 """
 
 from collections import deque
 from dataclasses import dataclass, field
 
+import numpy as np
 
+from mpdlib.noise import NoiseStream
 from mpdlib.validate import check_positive, check_real
 
 
@@ -69,13 +71,22 @@ class Telemetry:
     cfg : SensorConfig
     dt : float
         Grid step, s. Intervals and delays must be whole multiples of it.
-    rng : numpy.random.Generator
+    rng : numpy.random.Generator or sequence of Generator
+        The sensor noise: one generator, or one per run for a batch (the
+        pressures are then arrays ``(R,)``; see :class:`mpdlib.noise.NoiseStream`).
+
+    Notes
+    -----
+    Per step ``k`` the telemetry draws one p_out noise value when p_out is
+    sampled, then one BHP noise value when BHP is sampled, whether or not the
+    sample is then lost to an outage or to gating: a lost sample never shifts the
+    noise of the later ones.
     """
 
     def __init__(self, cfg, dt, rng):
         self.cfg = cfg
         self.dt = check_positive("dt", dt, "s")
-        self.rng = rng
+        self.noise = NoiseStream(rng)
         self.pout_every = self._steps("pout_interval_s", cfg.pout_interval_s, lo=1)
         self.bhp_every = self._steps("bhp_interval_s", cfg.bhp_interval_s, lo=1)
         self.delay = self._steps("bhp_delay_s", cfg.bhp_delay_s, lo=0)
@@ -91,18 +102,22 @@ class Telemetry:
         """Sample step ``k`` and return ``(z_pout or None, arrivals)``.
 
         ``arrivals`` lists the BHP samples that reach the rig at step ``k`` as
-        ``(stamp_step, value)``; values are in Pa.
+        ``(stamp_step, value)``; values are in Pa. For a batch, the values are
+        arrays ``(R,)``, NaN in the runs whose sample was gated off (``q_in`` may
+        then differ per run).
         """
         cfg, t = self.cfg, k * self.dt
         z_pout = None
         if k % self.pout_every == 0:
-            noise = cfg.sigma_pout * self.rng.standard_normal()  # drawn always: outages never shift the stream
+            noise = cfg.sigma_pout * self.noise.draw()  # drawn always: outages never shift the stream
             if not _in_windows(t, cfg.pout_outages):
                 z_pout = p_out + noise
         if k % self.bhp_every == 0:
-            noise = cfg.sigma_bhp * self.rng.standard_normal()  # drawn always: gating never shifts the stream
-            if q_in >= cfg.bhp_min_flow and not _in_windows(t, cfg.bhp_outages):
-                self.queue.append((k + self.delay, k, bhp + noise))
+            noise = cfg.sigma_bhp * self.noise.draw()  # drawn always: gating never shifts the stream
+            sent = np.asarray(q_in) >= cfg.bhp_min_flow
+            if np.any(sent) and not _in_windows(t, cfg.bhp_outages):
+                z = bhp + noise
+                self.queue.append((k + self.delay, k, z if sent.all() else np.where(sent, z, np.nan)))
         arrivals = []
         while self.queue and self.queue[0][0] <= k:
             _, stamp, z = self.queue.popleft()

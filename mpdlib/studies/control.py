@@ -1,184 +1,151 @@
-"""Closed-loop runner for thesis chapter 8: PI pressure control on measured or estimated BHP.
+"""Closed-loop studies (thesis chapter 8): PI pressure control on measured or estimated BHP.
 
-Loop order at every 1 s step ``k``:
-
-1. **plant**: the high-fidelity well advances to ``t_k`` with the pump commands of step ``k-1``;
-2. **sensors**: p_out (every second) and BHP (continuous, or by mud pulse: every 30 s,
-   30 s late, gated at low flow) are sampled;
-3. **estimator**: the augmented EKF predicts with the applied flows and fuses what arrived
-   (late BHP by rollback, :mod:`mpdlib.estimation.fusion`);
-4. **controller**: a :class:`~mpdlib.control.pi.PIController` acts on the measured BHP
-   or on the estimator's BHP;
-5. **pumps**: the command is split between the pumps (ORS: extraction and fill pump)
-   and sent to the plant, which saturates and rate-limits it.
+:class:`ControlConfig` is the schema of a closed-loop study. :func:`run_control`
+builds the high-fidelity well, the sensors, the augmented EKF (from the same
+builders as the estimation studies, :mod:`mpdlib.studies.build`) and the
+pressure control (:class:`mpdlib.control.regulator.PressureControl`), and runs
+them through the one simulation loop (:func:`mpdlib.studies.loop.simulate`),
+every part at the controller's sample time ``Ts_s``: plant -> sensors ->
+estimator -> controller -> pumps.
 
 Manipulated variables: AGR, the extraction pump q_out, with q_in fixed by the
-scenario. ORS, the *net* extraction ``n = q_out - q_f``; split rule: for
-``n >= 0`` the extraction pump runs at ``n`` and the fill pump stands still,
-for ``n < 0`` the extraction pump stands still and the fill pump runs at
-``-n``. One pump at a time, so the two never work against each other, and the
-range of ``n`` is ``[-q_max, q_max]``.
+scenario; ORS, the net extraction ``q_out - q_f`` split between the extraction
+and the fill pump (:mod:`mpdlib.control.allocation`). The PI is tuned by the
+SIMC rule for the integrating level dynamics, ``dBHP/dt = -(dp/dh)/A (n - q_in)``
+(:func:`mpdlib.control.tuning.pi_tuning_integrator`). The friction feed-forward
+(:mod:`mpdlib.control.feedforward`) is beyond the thesis.
 
-The controller's output is the deviation of the net extraction from the main-pump
-flow: ``n = q_in + q_f,ff + u``, where ``u`` is the PI output. BHP rises when ``n``
-falls, so the controller is reverse acting (``Kp < 0`` in these units).
-
-Friction feed-forward (beyond the thesis): during a connection q_in is known in
-advance. The friction the main pump is about to stop supplying, ``F(q_in)``
-from the high-fidelity well's friction curve (the ``friction`` chapter), must
-be replaced by hydrostatic head, i.e. by level. Over the coming ``ff_lead_s``
-seconds of the known q_in schedule the friction changes by
-``dF = F(q_in(t + lead)) - F(q_in(t))``; the feed-forward spreads the matching
-level change over that window, ``dh/dt = -dF / (dp/dh) / lead``, and adds
-``-A dh/dt`` to the net extraction. The level so starts to move ``lead``
-seconds before the friction is lost, at a rate the pumps can deliver.
-
-Before ``t = 0`` the loop is open for ``warmup_s`` seconds at the initial steady
-flows, so that the estimator has converged when the controller starts, as it
-would have on a rig that circulates before a connection.
+Before ``t = 0`` the loop is open for ``warmup_s`` seconds at the initial
+steady flows, so that the estimator has converged when the controller starts.
+The run starts at the riser level at which the steady BHP equals the first set
+point. The table holds the controlled part (``t >= 0``).
 """
 
-import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 
 from mpdlib import units
-from mpdlib.control.pi import PIController, pi_tuning_integrator
-from mpdlib.estimation.fusion import DelayedFusion
-from mpdlib.model.friction import make_friction
 from mpdlib.analysis.metrics import maxabs
-from mpdlib.model.simplified import SimplifiedModel
-from mpdlib.params import THESIS_INITIAL_ESTIMATE, WellParams, check_system
-from mpdlib.studies.profiles import FlowProfile
-from mpdlib.studies.estimation import StudyConfig
+from mpdlib.control.allocation import net_range
+from mpdlib.control.pi import ANTI_WINDUP, PIController
+from mpdlib.control.reference import tracking_reference
+from mpdlib.control.regulator import FEEDBACK, PressureControl
+from mpdlib.control.tuning import pi_tuning_integrator
+from mpdlib.estimation.fusion import DelayedFusion, horizon_steps
+from mpdlib.noise import spawn
+from mpdlib.params import SYSTEMS
 from mpdlib.sensors.telemetry import Telemetry
-from mpdlib.validate import check_choice, check_int, check_positive, check_real, reject_unknown
+from mpdlib.studies import build
+from mpdlib.studies.estimation import StudyConfig
+from mpdlib.studies.loop import Recorder, simulate
+from mpdlib.studies.profiles import FlowProfile
+from mpdlib.studies.schema import Schema, param
 
 SCENARIOS = ("tracking", "connection")
-FEEDBACK = ("measured", "estimated")
+_TRACK, _CONN = {"scenario": ("tracking",)}, {"scenario": ("connection",)}
 
 
-def tracking_reference(t, start_bar, low_bar, end_bar, step_bar, every_s):
-    """Set point of the tracking study: ``start`` down to ``low`` in ``-step`` steps every
-    ``every_s``, then up to ``end`` in ``+step`` steps (bar)."""
-    down = int(round((start_bar - low_bar) / step_bar))
-    up = int(round((end_bar - low_bar) / step_bar))
-    n = int(t // every_s)
-    if n <= down:
-        return start_bar - n * step_bar
-    return low_bar + min(n - down, up) * step_bar
-
-
-@dataclass
-class ControlConfig:
+@dataclass(frozen=True)
+class ControlConfig(Schema):
     """Parameters of a closed-loop study (edge units), validated on construction."""
 
-    system: str = "agr"
-    scenario: str = "tracking"
-    feedback: str = "measured"
-    t_end_s: float = None
-    seed: int = 1
+    KIND = "control"
+
+    system: str = param("agr", "agr: q_out manipulated; ors: q_out and the fill pump", choices=SYSTEMS)
+    scenario: str = param("tracking", "tracking (set-point steps) or connection (q_in to zero and back)",
+                          choices=SCENARIOS)
+    feedback: str = param("measured", "the BHP the controller acts on", choices=FEEDBACK)
+    t_end_s: float = param(None, "length of the controlled run (None: the whole scenario)", "s", lo=0.0, hi=1e6,
+                           lo_open=True, kind="float")
+    seed: int = param(1, "seed of the sensor noise", lo=0)
     # tracking (thesis 8.1, 8.2)
-    q_in_lpm: float = 1000.0
-    ref_start_bar: float = 1680.0
-    ref_low_bar: float = 1635.0
-    ref_end_bar: float = 1670.0
-    ref_step_bar: float = 5.0
-    step_every_s: float = 1000.0
+    q_in_lpm: float = param(1000.0, "main-pump flow of the tracking runs", "l/min", lo=0.0, used_if=_TRACK)
+    ref_start_bar: float = param(1680.0, "first set point", "bar", lo=1.0, used_if=_TRACK)
+    ref_low_bar: float = param(1635.0, "lowest set point", "bar", lo=1.0, used_if=_TRACK)
+    ref_end_bar: float = param(1670.0, "last set point", "bar", lo=1.0, used_if=_TRACK)
+    ref_step_bar: float = param(5.0, "set-point step", "bar", lo=0.0, lo_open=True, used_if=_TRACK)
+    step_every_s: float = param(1000.0, "time between set-point steps", "s", lo=0.0, lo_open=True, used_if=_TRACK)
     # connection (thesis 8.2): q_in ramps down, holds at zero, ramps back
-    conn_q_lpm: float = 500.0
-    conn_start_s: float = 500.0
-    conn_ramp_s: float = 60.0
-    conn_hold_s: float = 1000.0
-    conn_ref_bar: float = 1660.0
-    feedforward: bool = False
-    ff_lead_s: float = 300.0
-    warmup_s: float = 600.0
+    conn_q_lpm: float = param(500.0, "main-pump flow before and after the connection", "l/min", lo=0.0,
+                              lo_open=True, used_if=_CONN)
+    conn_start_s: float = param(500.0, "start of the ramp down", "s", lo=0.0, used_if=_CONN)
+    conn_ramp_s: float = param(60.0, "ramp time", "s", lo=0.0, lo_open=True, used_if=_CONN)
+    conn_hold_s: float = param(1000.0, "time at zero flow", "s", lo=0.0, lo_open=True, used_if=_CONN)
+    conn_ref_bar: float = param(1660.0, "set point through the connection", "bar", lo=1.0, used_if=_CONN)
+    feedforward: bool = param(False, "friction feed-forward from the known q_in schedule", used_if=_CONN)
+    ff_lead_s: float = param(300.0, "feed-forward look-ahead", "s", lo=0.0, hi=3600.0, lo_open=True,
+                             used_if={"feedforward": (True,)})
+    warmup_s: float = param(600.0, "open-loop circulation before the controller starts", "s", lo=0.0, hi=1e5)
     # controller
-    tau_c_s: float = 300.0
-    Ts_s: float = 1.0
-    anti_windup: str = "clamping"
+    tau_c_s: float = param(300.0, "desired closed-loop time constant (SIMC)", "s", lo=0.0, lo_open=True)
+    Ts_s: float = param(1.0, "sample time of controller, sensors, filter and plant steps", "s", lo=0.0,
+                        hi=60.0, lo_open=True)
+    anti_windup: str = param("clamping", "anti-windup rule of the PI", choices=ANTI_WINDUP)
     # sensors and estimator
-    bhp_interval_s: float = 30.0
-    bhp_delay_s: float = 30.0
-    bhp_min_flow_lpm: float = 0.0
-    sigma_pout_bar: float = 0.05
-    sigma_bhp_bar: float = 0.2
+    bhp_interval_s: float = param(30.0, "mud-pulse BHP interval (estimated feedback)", "s", lo=0.0, lo_open=True)
+    bhp_delay_s: float = param(30.0, "mud-pulse BHP delay (estimated feedback)", "s", lo=0.0)
+    bhp_min_flow_lpm: float = param(0.0, "no mud-pulse BHP below this main-pump flow", "l/min", lo=0.0)
+    sigma_pout_bar: float = param(0.05, "p_out noise std", "bar", lo=0.0, lo_open=True)
+    sigma_bhp_bar: float = param(0.2, "BHP noise std (measured and mud pulse)", "bar", lo=0.0, lo_open=True)
     # plant
-    wellsim_cells: int = 100
-    mud_rho_ref_kgm3: float = None
-    pump_rate_lpm_per_s: float = 1000.0 / 60.0
-    q_max_lpm: float = 2000.0
+    wellsim_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
+    mud_rho_ref_kgm3: float = param(None, "pit density of the well's mud (None: the calibrated mud)", "kg/m^3",
+                                    lo=800.0, hi=2500.0, kind="float")
+    pump_rate_lpm_per_s: float = param(1000.0 / 60.0, "rate limit of every pump", "l/min per s", lo=0.0,
+                                       lo_open=True)
+    q_max_lpm: float = param(2000.0, "pump limit of every pump", "l/min", lo=0.0, lo_open=True)
 
-    def __post_init__(self):
-        check_system(self.system)
-        check_choice("scenario", self.scenario, SCENARIOS)
-        check_choice("feedback", self.feedback, FEEDBACK)
-        self.seed = check_int("seed", self.seed, lo=0)
-        self.wellsim_cells = check_int("wellsim_cells", self.wellsim_cells, lo=4, hi=5000)
-        check_positive("q_max_lpm", self.q_max_lpm, "l/min")
-        check_real("q_in_lpm", self.q_in_lpm, lo=0.0, hi=self.q_max_lpm, unit="l/min")
-        check_real("conn_q_lpm", self.conn_q_lpm, lo=0.0, hi=self.q_max_lpm, lo_open=True, unit="l/min")
-        for name in ("step_every_s", "conn_ramp_s", "conn_hold_s", "tau_c_s", "Ts_s", "pump_rate_lpm_per_s",
-                     "sigma_pout_bar", "sigma_bhp_bar"):
-            check_positive(name, getattr(self, name))
-        check_real("conn_start_s", self.conn_start_s, lo=0.0, unit="s")
-        check_real("ff_lead_s", self.ff_lead_s, lo=0.0, hi=3600.0, lo_open=True, unit="s")
-        check_real("warmup_s", self.warmup_s, lo=0.0, hi=1e5, unit="s")
-        check_positive("ref_step_bar", self.ref_step_bar, "bar")
-        check_real("ref_low_bar", self.ref_low_bar, lo=1.0, hi=min(self.ref_start_bar, self.ref_end_bar), unit="bar")
-        if self.mud_rho_ref_kgm3 is not None:
-            check_real("mud_rho_ref_kgm3", self.mud_rho_ref_kgm3, lo=800.0, hi=2500.0, unit="kg/m^3")
-        if not isinstance(self.feedforward, bool):
-            raise ValueError(f"feedforward = {self.feedforward!r} must be True or False")
-        if self.feedforward and self.scenario != "connection":
-            raise ValueError("feedforward = True is only defined for scenario = 'connection'")
-        check_choice("anti_windup", self.anti_windup, ("back-calculation", "clamping", "none"))
+    def check(self):
+        """Rules between parameters; fills ``t_end_s`` from the scenario when it is None."""
+        if self.q_in_lpm > self.q_max_lpm or self.conn_q_lpm > self.q_max_lpm:
+            raise ValueError(f"q_in_lpm = {self.q_in_lpm:g} / conn_q_lpm = {self.conn_q_lpm:g} l/min exceed "
+                             f"q_max_lpm; allowed range [0, {self.q_max_lpm:g}] l/min")
+        if self.ref_low_bar > min(self.ref_start_bar, self.ref_end_bar):
+            raise ValueError(f"ref_low_bar = {self.ref_low_bar:g} bar is out of range; allowed range "
+                             f"[1, {min(self.ref_start_bar, self.ref_end_bar):g}] bar")
         if self.t_end_s is None:
-            self.t_end_s = self.default_t_end()
-        check_real("t_end_s", self.t_end_s, lo=0.0, hi=1e6, lo_open=True, unit="s")
-        n = self.t_end_s / self.Ts_s
-        if abs(n - round(n)) > 1e-9:
-            raise ValueError(f"t_end_s = {self.t_end_s:g} s must be a whole multiple of Ts_s = {self.Ts_s:g} s")
+            object.__setattr__(self, "t_end_s", default_t_end(self))
+        for name in ("t_end_s", "warmup_s", "bhp_interval_s", "bhp_delay_s"):
+            v = getattr(self, name)
+            n = v / self.Ts_s
+            if abs(n - round(n)) > 1e-9 or (name == "bhp_interval_s" and round(n) < 1):
+                raise ValueError(f"{name} = {v:g} s must be a whole multiple of Ts_s = {self.Ts_s:g} s "
+                                 f"(every part of the loop steps Ts_s)")
 
-    @classmethod
-    def from_params(cls, **params):
-        """Build from keyword parameters; unknown names are refused."""
-        reject_unknown("control parameter", params, [f.name for f in fields(cls)])
-        return cls(**params)
 
-    def default_t_end(self):
-        """Length of the scenario: all reference steps plus one interval, or the connection plus 1500 s."""
-        if self.scenario == "tracking":
-            n = round((self.ref_start_bar - self.ref_low_bar) / self.ref_step_bar) + \
-                round((self.ref_end_bar - self.ref_low_bar) / self.ref_step_bar) + 1
-            return float(n * self.step_every_s)
-        return float(self.conn_start_s + 2 * self.conn_ramp_s + self.conn_hold_s + 1500.0)
+def default_t_end(cfg):
+    """Length of the scenario: all reference steps plus one interval, or the connection plus 1500 s."""
+    if cfg.scenario == "tracking":
+        n = round((cfg.ref_start_bar - cfg.ref_low_bar) / cfg.ref_step_bar) + \
+            round((cfg.ref_end_bar - cfg.ref_low_bar) / cfg.ref_step_bar) + 1
+        return float(n * cfg.step_every_s)
+    return float(cfg.conn_start_s + 2 * cfg.conn_ramp_s + cfg.conn_hold_s + 1500.0)
 
-    def reference(self, t):
-        """Set point at time ``t``, bar."""
-        if self.scenario == "connection":
-            return self.conn_ref_bar
-        return tracking_reference(t, self.ref_start_bar, self.ref_low_bar, self.ref_end_bar,
-                                  self.ref_step_bar, self.step_every_s)
 
-    def main_pump_profile(self):
-        """The main-pump schedule as a :class:`~mpdlib.studies.profiles.FlowProfile` (q_out, q_f columns unused)."""
-        if self.scenario == "tracking":
-            table = [(0.0, self.q_in_lpm, 0, 0), (self.t_end_s, self.q_in_lpm, 0, 0)]
-        else:
-            a, r, hld, q = self.conn_start_s, self.conn_ramp_s, self.conn_hold_s, self.conn_q_lpm
-            table = [(0.0, q, 0, 0), (a, q, 0, 0), (a + r, 0, 0, 0), (a + r + hld, 0, 0, 0),
-                     (a + 2 * r + hld, q, 0, 0), (max(self.t_end_s, a + 2 * r + hld + 1), q, 0, 0)]
-            if a == 0.0:
-                table = table[1:]
-        return FlowProfile(table, units.lpm_to_m3s(self.q_max_lpm), "ors", 1.0)
+def reference_bar(cfg, t):
+    """Set point at controller time ``t``, bar."""
+    if cfg.scenario == "connection":
+        return cfg.conn_ref_bar
+    return tracking_reference(t, cfg.ref_start_bar, cfg.ref_low_bar, cfg.ref_end_bar, cfg.ref_step_bar,
+                              cfg.step_every_s)
+
+
+def main_pump_profile(cfg):
+    """The main-pump schedule as a :class:`~mpdlib.studies.profiles.FlowProfile` (q_out, q_f columns unused)."""
+    if cfg.scenario == "tracking":
+        table = [(0.0, cfg.q_in_lpm, 0, 0), (cfg.t_end_s, cfg.q_in_lpm, 0, 0)]
+    else:
+        a, r, hld, q = cfg.conn_start_s, cfg.conn_ramp_s, cfg.conn_hold_s, cfg.conn_q_lpm
+        table = [(0.0, q, 0, 0), (a, q, 0, 0), (a + r, 0, 0, 0), (a + r + hld, 0, 0, 0),
+                 (a + 2 * r + hld, q, 0, 0), (max(cfg.t_end_s, a + 2 * r + hld + 1), q, 0, 0)]
+        if a == 0.0:
+            table = table[1:]
+    return FlowProfile(table, units.lpm_to_m3s(cfg.q_max_lpm), "ors", 1.0)
 
 
 def _plant(cfg):
-    from mpdlib.plant.wellsim import WellSimConfig, get_mud
-    from mpdlib.plant.wellsim.config import PumpSpec
+    from mpdlib.plant.wellsim import PumpSpec, WellSimConfig, get_mud
     from mpdlib.plant.wellsim.plant import WellSimPlant
     spec = PumpSpec(q_max=units.lpm_to_m3s(cfg.q_max_lpm), rate_max=units.lpm_to_m3s(cfg.pump_rate_lpm_per_s))
     conf = WellSimConfig(main_pump=spec, extraction_pump=spec, fill_pump=spec)
@@ -188,7 +155,7 @@ def _plant(cfg):
     return WellSimPlant(cfg.system, config=conf, mud=mud, n_cells=cfg.wellsim_cells)
 
 
-def _level_for_bhp(plant, bhp_target, q_in):
+def level_for_bhp(plant, bhp_target, q_in):
     """Riser level at which the steady BHP at main-pump flow ``q_in`` equals ``bhp_target`` (Pa)."""
     from scipy.optimize import brentq
     sim = plant.sim
@@ -205,13 +172,6 @@ def _level_for_bhp(plant, bhp_target, q_in):
     return brentq(f, lo, hi, xtol=1e-6)
 
 
-def _split(system, n):
-    """Split the net extraction ``n`` (m^3/s) into (q_out, q_fill); see the module docstring."""
-    if system == "agr":
-        return n, 0.0
-    return (n, 0.0) if n >= 0 else (0.0, -n)
-
-
 @dataclass
 class ControlResult:
     """Table (edge units), metrics and parameters of a closed-loop run."""
@@ -224,98 +184,71 @@ class ControlResult:
 def run_control(**params):
     """Run one closed-loop study; see :class:`ControlConfig` for the parameters."""
     cfg = ControlConfig.from_params(**params)
+    Ts = cfg.Ts_s
     q_max = units.lpm_to_m3s(cfg.q_max_lpm)
-    prof = cfg.main_pump_profile()
+    prof = main_pump_profile(cfg)
     plant = _plant(cfg)
-    sim = plant.sim
     q_in0 = prof.at(0.0)[0]
-    h0 = _level_for_bhp(plant, units.bar_to_pa(cfg.reference(0.0)), q_in0)
-    out = plant.sim.steady_state(q_in0, q_in0, 0.0, h=h0)
+    plant.h0 = level_for_bhp(plant, units.bar_to_pa(reference_bar(cfg, 0.0)), q_in0)
+    out0 = plant.sim.steady_state(q_in0, q_in0, 0.0, h=plant.h0)
 
-    # estimator (runs in both cases; the controller reads it only with feedback = "estimated"):
-    # the thesis's initial density and friction (tables 6.2, 6.3), and the level that makes
-    # eq. 3.3/3.6 match the first p_out reading
-    well = WellParams(q_max=q_max)
-    model = SimplifiedModel(cfg.system, well, make_friction("linear"))
-    est0 = THESIS_INITIAL_ESTIMATE[cfg.system]
-    rho_w = well.rho_w if cfg.system == "agr" else 0.0
-    h_est = (out["p_out"] - well.p0 - rho_w * well.g * well.h_r) / ((est0.rho_a - rho_w) * well.g)
+    # the estimator runs in both cases (the controller reads it only with feedback = "estimated"): the
+    # thesis's initial density and friction (tables 6.2, 6.3), and the level that makes eq. 3.3/3.6 match the
+    # first p_out reading; BHP every step for measured feedback, by mud pulse for estimated feedback
     delayed = cfg.feedback == "estimated"
-    study = StudyConfig(system=cfg.system, bhp_interval_s=cfg.bhp_interval_s if delayed else 1.0,
-                        bhp_delay_s=cfg.bhp_delay_s if delayed else 0.0, bhp_min_flow_lpm=cfg.bhp_min_flow_lpm,
-                        sigma_pout_bar=cfg.sigma_pout_bar, sigma_bhp_bar=cfg.sigma_bhp_bar,
-                        h_est_m=float(np.clip(h_est, 1.0, well.h_r - 1.0)), q_max_lpm=cfg.q_max_lpm)
-    ekf = study.estimator(model, q_in0)
-    fusion = DelayedFusion(ekf, int(math.ceil(study.bhp_delay_s)) + 1, "rollback")
-    seq = np.random.SeedSequence(cfg.seed).spawn(2)
-    tel = Telemetry(study.sensors(), 1.0, np.random.default_rng(seq[1]))
+    est = StudyConfig(system=cfg.system, dt_s=Ts, t_end_s=Ts, q_max_lpm=cfg.q_max_lpm,
+                      bhp_interval_s=cfg.bhp_interval_s if delayed else Ts,
+                      bhp_delay_s=cfg.bhp_delay_s if delayed else 0.0, bhp_min_flow_lpm=cfg.bhp_min_flow_lpm,
+                      sigma_pout_bar=cfg.sigma_pout_bar, sigma_bhp_bar=cfg.sigma_bhp_bar)
+    well = build.well(est)
+    model = build.design_model(est, well)
+    h_est = model.level_from_pout(out0["p_out"], build.initial_estimate(est).rho_a)
+    est = est.replace(h_est_m=float(np.clip(h_est, 1.0, well.h_r - 1.0)))
+    filt = build.estimator(est, model, q_in0)
+    fusion = DelayedFusion(filt, horizon_steps(est.bhp_delay_s, Ts), "rollback")
+    rng_meas, rng_sensors = spawn(cfg.seed, 2)
+    tel = Telemetry(build.sensors(est), Ts, rng_sensors)
 
-    # controller on the net extraction n: SIMC tuning on the integrating level dynamics
-    # dBHP/dt = -K (n - q_in), K = dp/dh / A; reverse acting (Kp < 0)
-    dpdh = (out["rho_a"] - (sim.config.rho_w if cfg.system == "agr" else 0.0)) * sim.config.g
-    K = dpdh / sim.A
-    Kp, Ti = pi_tuning_integrator(-K, cfg.tau_c_s, cfg.Ts_s)
-    n_min = 0.0 if cfg.system == "agr" else -q_max       # AGR: q_out only; ORS: fill pump below zero
-    ctrl = PIController(Kp=Kp, Ti=Ti, Ts=cfg.Ts_s, u_min=n_min, u_max=q_max,
-                        rate_max=units.lpm_to_m3s(cfg.pump_rate_lpm_per_s), u0=q_in0, anti_windup=cfg.anti_windup)
-
-    ff_curve = None
+    # PI on the net extraction n: SIMC tuning on the integrating level dynamics dBHP/dt = -K (n - q_in),
+    # K = dp/dh / A; reverse acting (Kp < 0)
+    sim = plant.sim
+    dpdh = (out0["rho_a"] - (sim.config.rho_w if cfg.system == "agr" else 0.0)) * sim.config.g
+    Kp, Ti = pi_tuning_integrator(-dpdh / sim.A, cfg.tau_c_s, Ts)
+    n_min, n_max = net_range(cfg.system, q_max)
+    pi = PIController(Kp=Kp, Ti=Ti, Ts=Ts, u_min=n_min, u_max=n_max,
+                      rate_max=units.lpm_to_m3s(cfg.pump_rate_lpm_per_s), u0=q_in0, anti_windup=cfg.anti_windup)
+    ff = None
     if cfg.feedforward:
         from mpdlib.analysis.frictionfit import fit_family
-        fit = fit_family(cfg.system, n_cells=cfg.wellsim_cells)
-        s = fit["samples"]
-        ff_curve = (units.lpm_to_m3s(s["q_lpm"]), units.bar_to_pa(s["friction_bar"]))
+        from mpdlib.control.feedforward import FrictionFeedForward
+        s = fit_family(cfg.system, n_cells=cfg.wellsim_cells)["samples"]
+        ff = FrictionFeedForward(units.lpm_to_m3s(s["q_lpm"]), units.bar_to_pa(s["friction_bar"]), prof, sim.A,
+                                 dpdh, cfg.ff_lead_s)
+    n_warm = int(round(cfg.warmup_s / Ts))
+    ctrl = PressureControl(pi, lambda t: units.bar_to_pa(reference_bar(cfg, t)), prof, cfg.system, cfg.feedback,
+                           units.bar_to_pa(cfg.sigma_bhp_bar), rng_meas, Ts, n_warm=n_warm, feedforward=ff)
+    n_steps = n_warm + int(round(cfg.t_end_s / Ts)) + 1
+    rec = simulate(plant, tel, fusion, ctrl, n_steps, Ts, Recorder(store_P=False))
+    tab = control_table(rec, ctrl.log, n_warm)
+    return ControlResult(tab, control_metrics(tab, cfg), cfg.asdict())
 
-    # open-loop warm-up at the initial flows: the estimator converges before the loop closes
-    n_warm = int(round(cfg.warmup_s / cfg.Ts_s))
-    for k in range(n_warm):
-        if k > 0:
-            out = plant.step(cfg.Ts_s, q_in0, q_in0, 0.0)
-        u = (out["q_in"], out["q_out"], out["q_fill"])
-        fusion.step(u, *tel.sample(k, out["p_out"], out["bhp"], u[0]))
-    if n_warm:
-        out = plant.step(cfg.Ts_s, q_in0, q_in0, 0.0)
 
-    n_steps = int(round(cfg.t_end_s / cfg.Ts_s)) + 1
-    cols = ("t_s ref_bar bhp_true_bar bhp_meas_bar bhp_est_bar bhp_used_bar pout_true_bar h_true_m h_est_m "
-            "q_in_lpm q_out_lpm q_fill_lpm q_out_cmd_lpm q_fill_cmd_lpm u_p_lpm u_i_lpm u_ff_lpm "
-            "sat_out sat_fill ctrl_saturated").split()
-    tab = {c: np.full(n_steps, np.nan) for c in cols}
-    cmd = (q_in0, q_in0, 0.0)
-    rng_meas = np.random.default_rng(seq[0])
-    for k in range(n_steps):
-        t = k * cfg.Ts_s
-        if k > 0:
-            out = plant.step(cfg.Ts_s, *cmd)
-        u = (out["q_in"], out["q_out"], out["q_fill"])
-        z_pout, arrivals = tel.sample(n_warm + k, out["p_out"], out["bhp"], u[0])
-        fusion.step(u, z_pout, arrivals)
-        bhp_est = model.bhp(ekf.x_phys, u[0])
-        bhp_meas = out["bhp"] + units.bar_to_pa(cfg.sigma_bhp_bar) * rng_meas.standard_normal()
-        y = bhp_meas if cfg.feedback == "measured" else bhp_est
-        r = units.bar_to_pa(cfg.reference(t))
-        q_in_next = prof.at(t + cfg.Ts_s)[0]
-        ff = 0.0
-        if ff_curve is not None:
-            dF = np.interp(prof.at(t + cfg.ff_lead_s)[0], *ff_curve) - np.interp(prof.at(t)[0], *ff_curve)
-            ff = sim.A * dF / dpdh / cfg.ff_lead_s  # -A dh/dt with dh/dt = -dF / (dp/dh) / lead
-        n_net = ctrl.step(r, y, ff=ff, u_bias=q_in_next)
-        q_out_c, q_fill_c = _split(cfg.system, n_net)
-        terms = ctrl.terms
-        cmd = (q_in_next, q_out_c, q_fill_c)
-        row = {"t_s": t, "ref_bar": units.pa_to_bar(r), "bhp_true_bar": units.pa_to_bar(out["bhp"]),
-               "bhp_meas_bar": units.pa_to_bar(bhp_meas), "bhp_est_bar": units.pa_to_bar(bhp_est),
-               "bhp_used_bar": units.pa_to_bar(y), "pout_true_bar": units.pa_to_bar(out["p_out"]),
-               "h_true_m": out["h"], "h_est_m": ekf.x_phys[0],
-               "q_in_lpm": units.m3s_to_lpm(u[0]), "q_out_lpm": units.m3s_to_lpm(u[1]),
-               "q_fill_lpm": units.m3s_to_lpm(u[2]), "q_out_cmd_lpm": units.m3s_to_lpm(q_out_c),
-               "q_fill_cmd_lpm": units.m3s_to_lpm(q_fill_c), "u_p_lpm": units.m3s_to_lpm(terms.p),
-               "u_i_lpm": units.m3s_to_lpm(terms.i), "u_ff_lpm": units.m3s_to_lpm(ff),
-               "sat_out": float(out["sat_out"]), "sat_fill": float(out["sat_fill"]),
-               "ctrl_saturated": float(terms.saturated)}
-        for c, v in row.items():
-            tab[c][k] = v
-    return ControlResult(tab, control_metrics(tab, cfg), asdict(cfg))
+CONTROL_COLUMNS = ("t_s ref_bar bhp_true_bar bhp_meas_bar bhp_est_bar bhp_used_bar pout_true_bar h_true_m h_est_m "
+                   "q_in_lpm q_out_lpm q_fill_lpm q_out_cmd_lpm q_fill_cmd_lpm u_p_lpm u_i_lpm u_ff_lpm "
+                   "sat_out sat_fill ctrl_saturated").split()
+"""The columns of a closed-loop table, in order (edge units)."""
+
+
+def control_table(rec, log, n_warm):
+    """The closed-loop table from the loop's recorder and the controller's log (controlled steps only)."""
+    sl = slice(n_warm, None)
+    plant = {"bhp_true_bar": units.pa_to_bar(rec.series("bhp")[sl]),
+             "pout_true_bar": units.pa_to_bar(rec.series("p_out")[sl]),
+             "h_true_m": rec.series("h")[sl], "h_est_m": np.array(rec.x)[sl, 0],
+             "q_in_lpm": units.m3s_to_lpm(rec.series("q_in")[sl]), "q_out_lpm": units.m3s_to_lpm(rec.series("q_out")[sl]),
+             "q_fill_lpm": units.m3s_to_lpm(rec.series("q_fill")[sl]),
+             "sat_out": rec.series("sat_out")[sl], "sat_fill": rec.series("sat_fill")[sl]}
+    return {c: (plant[c] if c in plant else np.array([row[c] for row in log], dtype=float)) for c in CONTROL_COLUMNS}
 
 
 def control_metrics(tab, cfg):

@@ -1,9 +1,12 @@
 """Design-plant Monte Carlo: many seeds of one estimation study at once.
 
 :func:`run_batch` runs ``R`` seeds of a :class:`~mpdlib.studies.estimation.StudyConfig`
-against the design plant, vectorised: the plant's level and density, the
-sensors and the filter (:class:`~mpdlib.estimation.batched.BatchedEKF`). Its
-noise streams are exactly those of :func:`~mpdlib.studies.estimation.run_study`:
+against the design plant through the same loop as
+:func:`~mpdlib.studies.estimation.run_study`
+(:func:`mpdlib.studies.loop.simulate`), with batched components: the plant's
+level and density, the sensors and the filter
+(:class:`~mpdlib.estimation.batched.BatchedEKF`) carry a runs axis. Its noise
+streams are exactly those of :func:`~mpdlib.studies.estimation.run_study`:
 for seed ``s``, ``np.random.SeedSequence(s).spawn(2)`` gives the plant's
 generator (child 0: per step ``k >= 1`` one flow-disturbance draw if
 ``plant_sigma_q_lpm > 0``, then one density draw if ``plant_sigma_rho_kgm3 > 0``)
@@ -15,29 +18,18 @@ run ``r`` of ``run_batch(cfg, seeds)`` equals ``run_study(seed=seeds[r])`` to
 rounding.
 """
 
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from mpdlib import units
-from mpdlib.estimation.batched import BatchedEKF
-from mpdlib.estimation.fusion import DelayedFusion
-from mpdlib.model.friction import Q_REF, Linear
-from mpdlib.model.simplified import SimplifiedModel
-from mpdlib.plant.design import WellLevelError
-from mpdlib.sensors.telemetry import Telemetry
+from mpdlib.model.friction import Q_REF
+from mpdlib.studies.build import build_study, truth
+from mpdlib.studies.columns import estimation_table, step_std
 from mpdlib.studies.estimation import StudyConfig
-from mpdlib.studies.profiles import make_profile
+from mpdlib.studies.loop import Recorder, simulate
 from mpdlib.validate import check_int
 
 __all__ = ["BatchResult", "run_batch"]
-
-
-_COLUMNS = ("t_s q_in_lpm q_out_lpm q_fill_lpm h_true_m h_est_m h_std_m rho_true_kgm3 rho_est_kgm3 "
-            "rho_std_kgm3 fric_true_bar fric_est_bar fqref_true_bar fqref_est_bar fqref_std_bar "
-            "pout_true_bar pout_est_bar pout_meas_bar bhp_true_bar bhp_est_bar bhp_std_bar "
-            "bhp_meas_bar bhp_meas_stamp_s").split()
 
 
 @dataclass
@@ -151,18 +143,36 @@ def _exact_linear(friction, F_a):
 
 
 def _nis(y, S):
-    """``y^T S^-1 y`` over the finite entries of ``y`` (N, 2, R) / ``S`` (N, 2, 2, R), and their number."""
+    """``y^T S^-1 y`` over the finite entries of ``y (..., 2)`` with ``S (..., 2, 2)``, and their number."""
     m = np.isfinite(y)
-    dim = m.sum(axis=1)
+    dim = m.sum(axis=-1)
     yz = np.where(m, y, 0.0)
-    mm = m[:, :, None] & m[:, None, :]
-    eye = np.eye(2)[None, :, :, None]
-    Sz = np.where(mm, S, eye)
-    a, b, c, d = Sz[:, 0, 0], Sz[:, 0, 1], Sz[:, 1, 0], Sz[:, 1, 1]
-    det = a * d - b * c
-    y0, y1 = yz[:, 0], yz[:, 1]
-    nis = (y0 * (d * y0 - b * y1) + y1 * (a * y1 - c * y0)) / det
+    mm = m[..., :, None] & m[..., None, :]
+    Sz = np.where(mm, S, np.eye(2))
+    a, b, c, d = Sz[..., 0, 0], Sz[..., 0, 1], Sz[..., 1, 0], Sz[..., 1, 1]
+    y0, y1 = yz[..., 0], yz[..., 1]
+    nis = (y0 * (d * y0 - b * y1) + y1 * (a * y1 - c * y0)) / (a * d - b * c)
     return np.where(dim > 0, nis, np.nan), dim
+
+
+class _Consistency:
+    """Per step of a batch: NEES over the estimated states and over (h, rho_a), and the filter's BHP and friction std."""
+
+    def __init__(self, model, theta_true, active, N, R):
+        self.model, self.theta_true, self.active = model, theta_true, active
+        self.hr = np.array([i for i in (0, 1) if i in active])
+        self.nees, self.nees_hr = np.empty((N, R)), np.empty((N, R))
+        self.bhp_std, self.fqref_std = np.empty((N, R)), np.empty((N, R))
+
+    def __call__(self, k, out, filt):
+        xt = np.column_stack([out["h"], out["rho_a"], np.broadcast_to(self.theta_true, (out["h"].size,
+                                                                                           self.theta_true.size))])
+        e = (filt.x_phys - xt) / filt.scale          # in the filter's scaled coordinates
+        Ps = filt.P
+        for store, sel in ((self.nees, self.active), (self.nees_hr, self.hr)):
+            es = e[:, sel]
+            store[k] = np.einsum("ri,ri->r", es, np.linalg.solve(Ps[:, sel][:, :, sel], es[:, :, None])[:, :, 0])
+        self.bhp_std[k], self.fqref_std[k] = step_std(self.model, filt.x_phys, filt.P_phys, out["q_in"])
 
 
 def run_batch(cfg=None, seeds=None, progress=False, store_P=True, **params):
@@ -183,18 +193,15 @@ def run_batch(cfg=None, seeds=None, progress=False, store_P=True, **params):
     store_P : bool
         Keep the full covariance of every step (``R N n^2`` floats: 216 MB for
         1000 runs of 3000 steps with 3 states); the variances are always kept.
-        The rest of the result holds about ``(3 n + 22) R N`` floats (740 MB
-        for 1000 runs of 3000 steps, 150 MB for 200).
 
     Returns
     -------
     BatchResult
     """
-
     if cfg is None:
         cfg = StudyConfig.from_params(**params)
     else:
-        base = asdict(cfg) if isinstance(cfg, StudyConfig) else dict(cfg)
+        base = cfg.asdict() if isinstance(cfg, StudyConfig) else dict(cfg)
         cfg = StudyConfig.from_params(**{**base, **params})
     for name, allowed in (("plant", "design"), ("estimator_kind", "ekf"), ("design_model", "incompressible")):
         if getattr(cfg, name) != allowed:
@@ -203,163 +210,38 @@ def run_batch(cfg=None, seeds=None, progress=False, store_P=True, **params):
     seeds = np.array([cfg.seed] if seeds is None else [check_int("seed", s, lo=0) for s in seeds], dtype=np.int64)
     if seeds.size == 0:
         raise ValueError("seeds is empty; give at least one seed")
-    R, dt = seeds.size, cfg.dt_s
-    well = cfg.well()
-    profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
-    model = cfg.design(well)
+    R = seeds.size
+    st = build_study(cfg, seeds=seeds.tolist())
+    model, filt, N = st.model, st.filter, st.n_steps
     fr = model.friction
-    nf, n = fr.n, model.n
-    ekf = BatchedEKF.from_ekf(cfg.estimator(model, profile.at(0.0)[0]), R)
-    sc = cfg.sensors()
-    tel = Telemetry(sc, dt, None)
-    horizon = int(math.ceil(cfg.bhp_delay_s / dt)) + 1
-
-    N = int(round(cfg.t_end_s / dt)) + 1
-    t = np.arange(N) * dt
-    U = np.array([profile.at(max(tk - dt, 0.0)) for tk in t])  # zero-order hold, as run_study
-
-    # --- each seed's noise streams, exactly as run_study draws them (module docstring)
-    truth = cfg.truth().check_against(well)
-    sigma_q, sigma_rho = units.lpm_to_m3s(cfg.plant_sigma_q_lpm), cfg.plant_sigma_rho_kgm3
-    n_pl = int(sigma_q > 0) + int(sigma_rho > 0)
-    pout_at = np.arange(N) % tel.pout_every == 0
-    bhp_at = np.arange(N) % tel.bhp_every == 0
-    per_step = pout_at.astype(int) + bhp_at
-    start = np.concatenate([[0], np.cumsum(per_step)[:-1]])
-    i_pout, i_bhp = start, start + pout_at  # position of each step's draws in the telemetry stream
-    plant_draws = np.zeros((N, 2, R))       # [flow, density] disturbance draws per step (0 if not drawn)
-    tel_pout = np.zeros((N, R))
-    tel_bhp = np.zeros((N, R))
-    for r, s in enumerate(seeds):
-        ch = np.random.SeedSequence(int(s)).spawn(2)
-        if n_pl:
-            d = np.random.default_rng(ch[0]).standard_normal((N - 1) * n_pl).reshape(N - 1, n_pl)
-            j = 0
-            if sigma_q > 0:
-                plant_draws[1:, 0, r] = d[:, j]
-                j += 1
-            if sigma_rho > 0:
-                plant_draws[1:, 1, r] = d[:, j]
-        draws = np.random.default_rng(ch[1]).standard_normal(int(per_step.sum()))
-        tel_pout[pout_at, r] = draws[i_pout[pout_at]]
-        tel_bhp[bhp_at, r] = draws[i_bhp[bhp_at]]
-
-    def lost(tk, windows):
-        return any(t0 <= tk < t1 for t0, t1 in windows)
-
-    # --- the truth in the filter's state, and which states NEES covers
-    theta_true = _exact_linear(fr, truth.F_a)
-    theta_true = np.full(nf, np.nan) if theta_true is None else theta_true
-    active = np.flatnonzero((np.diag(ekf._P[:, :, 0]) > 0) | (np.diag(ekf.Q) > 0))
-    hr = np.array([i for i in (0, 1) if i in active])
-    g_ref = fr.grad(Q_REF)
-
-    # --- storage, runs last during the loop
-    X = np.empty((N, n, R))
-    XT = np.empty((N, n, R))
-    XT[:, 2:] = theta_true[None, :, None]
-    PD = np.empty((N, n, R))
-    PF = np.empty((N, n, n, R)) if store_P else None
-    INN = np.full((N, 2, R), np.nan)
-    INS = np.full((N, 2, 2, R), np.nan)
-    NEES = np.empty((N, R))
-    NEES_HR = np.empty((N, R))
-    col = {c: np.full((N, R), np.nan) for c in ("pout_true_bar", "bhp_true_bar", "bhp_std_bar", "fqref_std_bar",
-                                                 "pout_meas_bar", "bhp_meas_bar", "bhp_meas_stamp_s")}
-
-    def record(step, filt):
-        y, S = filt.innovation()
-        INN[step], INS[step] = y.T, S.transpose(1, 2, 0)
-
-    fusion = DelayedFusion(ekf, horizon, cfg.fusion, on_update=record)
-    h = np.full(R, truth.h)
-    rho = np.full(R, truth.rho_a)
-    F_a = truth.F_a
-    pm, w = SimplifiedModel(cfg.system, well, Linear()), well
-    pending = {}
-    SS = np.outer(ekf.scale, ekf.scale)[:, :, None]
-    steps = range(N)
+    theta_true = _exact_linear(fr, truth(cfg).F_a)
+    theta_true = np.full(fr.n, np.nan) if theta_true is None else theta_true
+    active = np.flatnonzero((np.diag(filt.P[0]) > 0) | (np.diag(filt.Q) > 0))
+    cons = _Consistency(model, theta_true, active, N, R)
+    rec = Recorder(store_P=store_P, on_step=cons)
+    steps = N
     if progress:
         from tqdm import tqdm
-        steps = tqdm(steps, desc=f"run_batch ({R} runs)", unit="step")
-    for k in steps:
-        uk = U[k]
-        q_in = uk[0]
-        if k > 0:  # the design plant (DesignPlant.step), all runs at once
-            dq = sigma_q * plant_draws[k, 0] if sigma_q > 0 else 0.0
-            h = h + dt * ((uk[0] + uk[2] - uk[1]) / w.A + dq / w.A)
-            if sigma_rho > 0:
-                rho = rho + sigma_rho * np.sqrt(dt) * plant_draws[k, 1]
-            bad = ~((0.0 < h) & (h < w.h_r))
-            if bad.any():
-                r = int(np.flatnonzero(bad)[0])
-                raise WellLevelError(f"mud level h = {h[r]:.2f} m at t = {t[k]:g} s left the riser (seed "
-                                     f"{seeds[r]}); allowed range (0, {w.h_r:g}) m above the extraction pump")
-        xt = np.stack([h, rho, np.full(R, F_a)])
-        p_out = pm.p_out(xt.T)
-        bhp = pm.bhp(xt.T, q_in)
-        # --- telemetry (Telemetry.sample)
-        z_pout = None
-        if pout_at[k] and not lost(t[k], sc.pout_outages):
-            z_pout = p_out + sc.sigma_pout * tel_pout[k]
-        if bhp_at[k] and q_in >= sc.bhp_min_flow and not lost(t[k], sc.bhp_outages):
-            pending[k + tel.delay] = (k, bhp + sc.sigma_bhp * tel_bhp[k])
-        arrivals = []
-        if k in pending:
-            stamp, z = pending.pop(k)
-            arrivals.append((stamp, z))
-        fusion.step(uk, z_pout, arrivals)
-        # --- record
-        xp = ekf._x * ekf.scale[:, None]
-        Pp = ekf._P * SS
-        X[k], XT[k, 0], XT[k, 1] = xp, h, rho
-        PD[k] = np.einsum("iir->ir", Pp)
-        if store_P:
-            PF[k] = Pp
-        Hb = model.H_bhp(xp.T, q_in).T
-        col["bhp_std_bar"][k] = np.sqrt(np.einsum("ir,ijr,jr->r", Hb, Pp, Hb)) / units.PA_PER_BAR
-        Pf = Pp[2:2 + nf, 2:2 + nf]
-        col["fqref_std_bar"][k] = np.sqrt(np.einsum("i,ijr,j->r", g_ref, Pf, g_ref)) / units.PA_PER_BAR
-        e = (xp - XT[k]) / ekf.scale[:, None]
-        for out, sel in ((NEES, active), (NEES_HR, hr)):
-            es = e[sel]
-            Ps = ekf._P[np.ix_(sel, sel)].transpose(2, 0, 1)
-            out[k] = np.einsum("ri,ri->r", es.T, np.linalg.solve(Ps, es.T[:, :, None])[:, :, 0])
-        col["pout_true_bar"][k], col["bhp_true_bar"][k] = p_out / units.PA_PER_BAR, bhp / units.PA_PER_BAR
-        if z_pout is not None:
-            col["pout_meas_bar"][k] = z_pout / units.PA_PER_BAR
-        if arrivals:
-            col["bhp_meas_bar"][k] = arrivals[-1][1] / units.PA_PER_BAR
-            col["bhp_meas_stamp_s"][k] = arrivals[-1][0] * dt
-
-    # --- the remaining columns, vectorised over (N, R)
-    q_in = U[:, 0]
-    th = X[:, 2:]                                          # (N, nf, R)
-    phi = fr.basis(q_in).T                                 # (nf, N)
-    columns = {"t_s": t, "q_in_lpm": units.m3s_to_lpm(U[:, 0]), "q_out_lpm": units.m3s_to_lpm(U[:, 1]),
-               "q_fill_lpm": units.m3s_to_lpm(U[:, 2])}
-    hydro = model.hydrostatic_bhp(X.transpose(0, 2, 1))   # (N, R)
-    fric_est = np.einsum("in,nir->nr", phi, th)
-    est = {
-        "h_true_m": XT[:, 0], "rho_true_kgm3": XT[:, 1],
-        "h_est_m": X[:, 0], "h_std_m": np.sqrt(PD[:, 0]), "rho_est_kgm3": X[:, 1], "rho_std_kgm3": np.sqrt(PD[:, 1]),
-        "fric_true_bar": np.broadcast_to((F_a * q_in / units.PA_PER_BAR)[:, None], (N, R)),
-        "fric_est_bar": fric_est / units.PA_PER_BAR,
-        "fqref_true_bar": np.broadcast_to(F_a * Q_REF / units.PA_PER_BAR, (N, R)),
-        "fqref_est_bar": np.einsum("i,nir->nr", g_ref, th) / units.PA_PER_BAR,
-        "pout_est_bar": model.p_out(X.transpose(0, 2, 1)) / units.PA_PER_BAR,
-        "bhp_est_bar": (hydro + fric_est) / units.PA_PER_BAR,
-    }
-    for c in _COLUMNS:
-        if c not in columns:
-            columns[c] = (est[c] if c in est else col[c]).T
-    for i, name in enumerate(fr.names):
-        columns[f"theta_{name}_est"] = th[:, i].T
-    nis, nis_dim = _nis(INN, INS)
+        bar = tqdm(total=N, desc=f"run_batch ({R} runs)", unit="step")
+        inner = rec.on_step
+        rec.on_step = lambda k, out, f: (inner(k, out, f), bar.update(1))
+    simulate(st.plant, st.sensors, st.fusion, st.controller, steps, cfg.dt_s, rec)
+    if progress:
+        bar.close()
+    tab = estimation_table(rec, model, st.simple, cfg.dt_s, stds=(cons.bhp_std, cons.fqref_std))
+    columns = {c: (v if v.ndim == 1 else v.T) for c, v in tab.items()}
+    X, P = rec.states()
+    innov = np.array([rec.innov[k] for k in range(N)])            # (N, R, 2)
+    innov_S = np.array([rec.innov_S[k] for k in range(N)])        # (N, R, 2, 2)
+    nis, nis_dim = _nis(innov, innov_S)
+    x_true = np.concatenate([np.stack([rec.series("h"), rec.series("rho_a")], axis=-1),
+                             np.broadcast_to(theta_true, (N, R, fr.n))], axis=-1)
+    u = np.column_stack([rec.series(k) for k in ("q_in", "q_out", "q_fill")])
     return BatchResult(
-        seeds=seeds, t_s=t, u=U, state_names=("h", "rho_a") + tuple(fr.names),
-        x=np.moveaxis(X, -1, 0), P_diag=np.moveaxis(PD, -1, 0), P=None if PF is None else np.moveaxis(PF, -1, 0),
-        x_true=np.moveaxis(XT, -1, 0), nees=NEES.T, nees_dim=int(active.size), nees_hr=NEES_HR.T,
-        innov=np.moveaxis(INN, -1, 0), innov_S=np.moveaxis(INS, -1, 0), nis=nis.T, nis_dim=nis_dim.T,
-        columns=columns, n_rollbacks=np.zeros(R, dtype=int) + fusion.rollbacks,
-        n_bhp_arrivals=np.isfinite(col["bhp_meas_bar"]).sum(axis=0), params=asdict(cfg))
+        seeds=seeds, t_s=tab["t_s"], u=u, state_names=("h", "rho_a") + tuple(fr.names),
+        x=np.moveaxis(X, 0, 1), P_diag=np.moveaxis(np.array(rec.P_diag), 0, 1),
+        P=None if P is None else np.moveaxis(P, 0, 1), x_true=np.moveaxis(x_true, 0, 1),
+        nees=cons.nees.T, nees_dim=int(active.size), nees_hr=cons.nees_hr.T,
+        innov=np.moveaxis(innov, 0, 1), innov_S=np.moveaxis(innov_S, 0, 1), nis=nis.T, nis_dim=nis_dim.T,
+        columns=columns, n_rollbacks=np.zeros(R, dtype=int) + st.fusion.rollbacks,
+        n_bhp_arrivals=np.isfinite(columns["bhp_meas_bar"]).sum(axis=1), params=cfg.asdict())

@@ -6,12 +6,14 @@ the step (zero-order hold), each returning a dict of outputs (SI). The
 outputs always carry the keys of :data:`OUTPUT_KEYS`; extra keys may follow.
 """
 
+import math
+
 from mpdlib.plant.wellsim.config import WellSimConfig
 from mpdlib.plant.wellsim.simulator import WellSimulator
 
-OUTPUT_KEYS = ("t", "p_out", "bhp", "h", "rho_a", "p_standpipe", "q_bit", "mud_mass",
+OUTPUT_KEYS = ("t", "p_out", "bhp", "h", "rho_a", "rho_a_hyd", "fqref", "p_standpipe", "q_bit", "mud_mass",
                "q_in", "q_out", "q_fill", "sat_in", "sat_out", "sat_fill")
-"""Keys every output dict of :class:`WellSimPlant` contains (stable)."""
+"""Keys every output dict of :class:`WellSimPlant` contains (stable); a superset of :data:`mpdlib.plant.OUTPUT_KEYS`."""
 
 
 class WellSimPlant:
@@ -44,8 +46,18 @@ class WellSimPlant:
 
     def reset(self, q_in, q_out, q_fill=0.0):
         """Initial steady state at these flows (m^3/s) and level ``h0``; returns the outputs at t = 0."""
-        return self.sim.steady_state(q_in, q_out, q_fill, h=self.h0)
+        return _outputs(self.sim.steady_state(q_in, q_out, q_fill, h=self.h0))
 
     def step(self, dt, q_in, q_out, q_fill=0.0):
         """Advance ``dt`` s with these commanded flows (m^3/s, zero-order hold); return the outputs."""
-        return self.sim.step(dt, q_in, q_out, q_fill)
+        return _outputs(self.sim.step(dt, q_in, q_out, q_fill))
+
+
+def _outputs(out):
+    """The simulator's outputs with the plant keys the well has no value for: ``fqref`` (NaN).
+
+    The well's friction is a Herschel-Bulkley curve, not a linear factor: there is
+    no true "friction at 1000 l/min" parameter to compare a filter's estimate with.
+    """
+    out["fqref"] = math.nan
+    return out
