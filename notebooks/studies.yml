@@ -3,23 +3,41 @@
 chapters:
   nominal-agr:
     title: "Nominal AGR: EKF against the design model (thesis 6.1)"
+    thesis: >-
+      Section 6.1 runs the augmented EKF of section 5.1 against its own design model, with the initial
+      estimate of table 6.2 (h = 2120 m, ρ_a = 1850 kg/m³, F_a = 3.41e7) and both pressures measured every
+      second. The thesis reports that h and ρ_a come out approximately right, that F_a does not converge at
+      normal flows, and that the pressure estimates converge quickly when the pumps are steady.
     notebook: estimation.md
-    parameters: {system: agr, flow_profile: nominal}
+    parameters: {system: agr, flow_profile: nominal, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   nominal-ors:
     title: "Nominal ORS with the fill pump (thesis 6.3)"
+    thesis: >-
+      Section 6.3 runs the same filter on the ORS system (air above the mud, fill pump q_f) with the initial
+      estimate of table 6.3 (h = 2020 m, ρ_a = 1880 kg/m³, F_a = 1.3e8). The thesis reports that h and ρ_a
+      converge but not exactly, because F_a does not converge, and that the pressure estimates are very close
+      to the truth.
     notebook: estimation.md
-    parameters: {system: ors, flow_profile: nominal}
+    parameters: {system: ors, flow_profile: nominal, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   high-flow-agr:
     title: "AGR at unphysically high flow (thesis 6.2)"
+    thesis: >-
+      Section 6.2 repeats section 6.1 with flows far above the 2000 l/min pump limit. The thesis reports that
+      only then do all three states, F_a included, converge, because friction is then large against the
+      hydrostatic pressure.
     notebook: estimation.md
-    parameters: {system: agr, flow_profile: nominal, flow_scale: 20.0, q_max_lpm: 40000.0}
+    parameters: {system: agr, flow_profile: nominal, flow_scale: 20.0, q_max_lpm: 40000.0, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   delayed-agr:
     title: "AGR with BHP every 30 s, 30 s late (thesis 6.4)"
+    thesis: >-
+      Section 6.4 keeps p_out every second by cable but lets BHP arrive by mud pulse only every 30 s and 30 s
+      late. The thesis reports BHP corrections at each arrival, h estimated too low and ρ_a too high, zero BHP
+      error at steady flow, and no convergence of F_a.
     notebook: estimation.md
-    parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   well-model:
     title: "The high-fidelity well: equations, calibration, verification"
@@ -38,26 +56,46 @@ chapters:
     smoke: {n_cells: 40}
   continuous-agr:
     title: "AGR against the high-fidelity well, continuous BHP (thesis 7.1)"
+    thesis: >-
+      Section 7.1 runs the filter against WeMod with both pressures every second (figures 7.1, 7.2). The
+      thesis reports that the states do not converge to the true values, that F_a does not converge, that h
+      and ρ_a compensate so that the estimated pressures stay close to the measured ones, and that the errors
+      in h and ρ_a grow when the flow is ramped to zero.
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   continuous-ors:
     title: "ORS against the high-fidelity well, continuous BHP (thesis 7.1)"
+    thesis: >-
+      Section 7.1 does the same for ORS (figures 7.3, 7.4): great alterations of h and ρ_a at low flow, BHP
+      estimate still close to the measurement, "of little practical use" as a state estimate.
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, flow_profile: nominal}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   delayed-wellsim-agr:
     title: "AGR against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.1)"
+    thesis: >-
+      Section 7.2.1 (figures 7.5, 7.6): BHP every 30 s, 30 s late, against WeMod. The thesis reports
+      unsatisfactory results as the flow approaches zero, "great errors in the friction term for flows below
+      ca 80 l/min", a BHP estimate that lags the truth during the ramp down, and good estimates at higher
+      flows.
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   delayed-wellsim-ors:
     title: "ORS against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.3)"
+    thesis: >-
+      Section 7.2.3 (figures 7.11, 7.12): the same for ORS; the BHP error is large at low flows and greatest
+      when the flow is ramped to zero.
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   piecewise-friction-agr:
     title: "AGR with the fitted piecewise-linear friction held fixed (thesis figure 7.7)"
+    thesis: >-
+      Section 7.2.1, figure 7.7: the piecewise-linear friction of figure 4.2a is fixed in the filter, which
+      then estimates only h and ρ_a. "Unfortunately, this friction model does not give the desired improvement
+      for the bottom hole pressure estimate at low flows."
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  friction: piecewise, pwl_breakpoints_lpm: [0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
@@ -65,62 +103,106 @@ chapters:
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   missing-bhp-agr:
     title: "AGR with BHP absent below 400 l/min (thesis figure 7.8)"
+    thesis: >-
+      Section 7.2.1, figure 7.8: BHP every 30 s and 30 s late, and absent below 400 l/min. BHP is lost after
+      1250 s and back at 1500 s; the thesis reports large errors in between, because BHP changes fast at low
+      flow while the filter runs on p_out alone.
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_min_flow_lpm: 400.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   high-flow-wellsim-agr:
     title: "AGR on the higher-flow profile (thesis 7.2.2, figures 7.9-7.10)"
+    thesis: >-
+      Section 7.2.2 (figures 7.9, 7.10): flows never ramped below 800 l/min. The thesis reports better
+      pressure estimates even when the flows change rapidly, but h and ρ_a still not accurate.
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    parameters: {system: agr, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   high-flow-wellsim-ors:
     title: "ORS on the higher-flow profile (thesis 7.2.3, figures 7.13-7.14)"
+    thesis: >-
+      Section 7.2.3, figures 7.13 and 7.14: the ORS system on the higher-flow profile; the BHP error is not
+      significant, h behaves as anticipated and ρ_a rises through the run.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   outage-pout-ors:
     title: "ORS with p_out absent 1000-1300 s and 2000-2300 s (thesis figure 7.15)"
+    thesis: >-
+      Section 7.2.3, figure 7.15: on the higher-flow profile, p_out is absent 1000–1300 s and 2000–2300 s. The
+      thesis finds the filter less accurate, and more so than when BHP is absent in the same windows (figure
+      7.16): p_out is the more important measurement.
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
-                 pout_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]]}
+                 pout_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   outage-bhp-ors:
     title: "ORS with BHP absent 1000-1300 s and 2000-2300 s (thesis figure 7.16)"
+    thesis: >-
+      Section 7.2.3, figure 7.16: BHP absent 1000–1300 s and 2000–2300 s on the higher-flow profile; less
+      harmful than the p_out outage of figure 7.15.
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
-                 bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]]}
+                 bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   long-outage-ors:
     title: "ORS with BHP absent 1000-2800 s at several flow levels (thesis figure 7.17)"
+    thesis: >-
+      Section 7.2.3, figure 7.17: BHP absent 1000–2800 s at several flow levels. "The estimated pressure
+      deviates by ca 10 bar at low flows into the well, but shows better performance when the flow is higher."
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, flow_profile: levels, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
-                 bhp_outages_s: [[1000.0, 2800.0]]}
+                 bhp_outages_s: [[1000.0, 2800.0]], compare: [high_flow, flow_levels]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   switched-filters-agr:
     title: "AGR with switched filters, one per band of q_in (thesis 7.3)"
+    thesis: >-
+      Section 7.3 (figure 7.18): three EKFs, one per band of q_in, switched by the flow, to learn a
+      piecewise-linear friction. "This estimation scheme did not give convergence for the friction factor in
+      each filter either"; BHP was closer at the ramp to zero, which the thesis puts down to the filters'
+      initial friction values.
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
-                 estimator_kind: switched, switch_edges_lpm: [400.0, 1100.0], friction_init: fit}
+                 estimator_kind: switched, switch_edges_lpm: [400.0, 1100.0], friction_init: fit, compare: [switched_vs_single]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   compressible-agr:
     title: "AGR with a compressible design model in the filter (assignment item 2)"
+    thesis: >-
+      Assignment item 2 asks to extend the model with compressibility. The thesis's filter (chapter 5) keeps
+      ρ_a constant along the well and lets the bit flow equal the pump flow at every instant; the thesis does
+      not report a compressible filter.
     notebook: estimation.md
     parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
-                 design_model: compressible}
+                 design_model: compressible, compare: [compressible]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-tracking-agr:
     title: "AGR set-point tracking with PI control on measured and estimated BHP (thesis 8.1)"
+    thesis: >-
+      Section 8.1 (figures 8.1–8.3): the AGR system with q_in fixed at 1000 l/min and the extraction pump as
+      the only handle; the set point goes from 1680 bar down to 1635 bar in −5 bar steps every 1000 s, then up
+      to 1670 bar in +5 bar steps, with the PI controller on measured and on estimated BHP. The thesis reports
+      slow dynamics and pumps that hit their saturation point, and tracking on estimated BHP that is slower
+      but close to tracking on measured BHP.
     notebook: control.md
     parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-tracking-ors:
     title: "ORS set-point tracking with extraction and fill pump (thesis 8.2)"
+    thesis: >-
+      Section 8.2 (figures 8.4, 8.5): the ORS system, extraction and fill pump manipulated, the same set-point
+      staircase with steps every 500 s on measured BHP and every 800 s on estimated BHP.
     notebook: control.md
     parameters: {system: ors, scenario: tracking, step_every_measured_s: 500.0, step_every_estimated_s: 800.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-connection-ors:
     title: "ORS pipe connection under PI control, with and without friction feed-forward (thesis 8.2)"
+    thesis: >-
+      Section 8.2 (figures 8.6–8.8): a pipe connection. q_in ramps from 500 l/min to zero, stays there about
+      1000 s and ramps back; the set point is 1660 bar. The thesis reports quite large deviations from the set
+      point, more than 10 bar when the main pump ramps back up, because the friction changes fast at low flow
+      and vanishes at zero flow; with BHP missing below 400 l/min (about 1650 s without BHP) the estimate is
+      off, yet the true deviation is smaller.
     notebook: control.md
     parameters: {system: ors, scenario: connection, feedforward_compare: true}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}

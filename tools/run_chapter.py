@@ -235,7 +235,7 @@ def imported_files(cid: str, record: Path) -> list[Path]:
     return [S.REPO / "mpdlib" / f for f in data["files"]]
 
 
-RESERVED = ("chapter_id", "out_dir")  # always set by this script
+RESERVED = ("chapter_id", "out_dir", "thesis_text")  # always set by this script
 
 
 def check_names(requested: dict, allowed: dict, origin: str, cid: str) -> None:
@@ -277,7 +277,7 @@ def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, s
         except metadata.PackageNotFoundError:
             pass
     pk.append(f"python {sys.version.split()[0]}")
-    shown = {k: v for k, v in params.items() if k not in ("out_dir", "chapter_id")}
+    shown = {k: v for k, v in params.items() if k not in RESERVED}
     lines = [
         ":::{admonition} Provenance",
         ":class: tip",
@@ -381,6 +381,8 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     params.update(overrides)
     params["chapter_id"] = cid
     params["out_dir"] = str(book_dir)
+    if "thesis_text" in allowed:  # the chapter's account of the thesis, from its studies entry
+        params["thesis_text"] = entry.get("thesis", "")
     retitle(nb, entry["title"])
     namespace_labels(nb, cid)
 
@@ -390,7 +392,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     deps.parent.mkdir(parents=True, exist_ok=True)
     record = deps.with_name(f".{cid}.{os.getpid()}.imports.json")
     add_deps_cell(nb, record)
-    shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir",))
+    shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir", "thesis_text"))
     print(f"run_chapter: {cid}: {source.name} [{shown}]", flush=True)
 
     t0 = time.perf_counter()

@@ -90,11 +90,11 @@ def load_studies(path: Path) -> dict[str, dict]:
             raise StudiesError(f"{path}: chapter id {cid!r} clashes with a static page")
         if not isinstance(entry, dict):
             raise StudiesError(f"{path}: chapter {cid!r}: entry must be a mapping")
-        unknown = set(entry) - {"title", "notebook", "parameters", "smoke", "after"}
+        unknown = set(entry) - {"title", "notebook", "parameters", "smoke", "after", "thesis"}
         if unknown:
             raise StudiesError(
                 f"{path}: chapter {cid!r}: unknown key(s) {sorted(unknown)}; "
-                "allowed: title, notebook, parameters, smoke, after"
+                "allowed: title, notebook, parameters, smoke, after, thesis"
             )
         after = entry.get("after") or []
         if not isinstance(after, list) or not all(isinstance(a, str) for a in after):
@@ -107,10 +107,14 @@ def load_studies(path: Path) -> dict[str, dict]:
         smoke = entry.get("smoke") or {}
         if not isinstance(smoke, dict):
             raise StudiesError(f"{path}: chapter {cid!r}: 'smoke:' must be a mapping")
+        thesis = entry.get("thesis") or ""
+        if not isinstance(thesis, str):
+            raise StudiesError(f"{path}: chapter {cid!r}: 'thesis:' must be text (what the thesis did here)")
         chapters[cid] = {
             "title": str(entry.get("title") or cid),
             "notebook": str(entry["notebook"]),
             "parameters": {str(k): v for k, v in params.items()},
+            "thesis": " ".join(thesis.split()),
         }
         if after:  # chapters whose results this one reads: executed first, and a change re-runs it
             chapters[cid]["after"] = list(after)

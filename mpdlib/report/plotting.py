@@ -51,8 +51,11 @@ def pressures(tab, show_measurements=True):
     return _finish(fig, axes)
 
 
-def pressure_errors(tab):
-    """Estimated minus true p_out and BHP, with the filter's own 2-sigma band for BHP (6.2b)."""
+def pressure_errors(tab, pout_outages=(), bhp_outages=()):
+    """Estimated minus true p_out and BHP, with the filter's own 2-sigma band for BHP (6.2b).
+
+    ``pout_outages`` / ``bhp_outages``: windows ``[(t0, t1), ...]`` shaded blue / orange.
+    """
     fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
     t = tab["t_s"]
     axes[0].plot(t, tab["pout_est_bar"] - tab["pout_true_bar"], color="tab:red", lw=1)
@@ -63,6 +66,10 @@ def pressure_errors(tab):
                          label=r"filter's $\pm 2\sigma$")
     axes[1].set_ylabel(r"$\widehat{BHP} - BHP$ [bar]")
     axes[1].legend(loc="best", fontsize=8)
+    for ax in axes:
+        for windows, colour in ((pout_outages, "tab:blue"), (bhp_outages, "tab:orange")):
+            for a, b in windows:
+                ax.axvspan(a, b, color=colour, alpha=0.12)
     return _finish(fig, axes)
 
 
@@ -93,6 +100,29 @@ def state_errors(tab):
     axes[2].plot(t, tab["fqref_est_bar"] - tab["fqref_true_bar"], color="tab:red", lw=1)
     axes[2].set_ylabel("friction error\nat 1000 l/min [bar]")
     return _finish(fig, axes)
+
+
+def error_vs_flow(tab, after_s=300.0, marks_lpm=(80, 400)):
+    """BHP error against the main-pump flow after the first ``after_s`` seconds, coloured by time."""
+    after = tab["t_s"] >= min(after_s, tab["t_s"][-1])
+    fig, ax = plt.subplots(figsize=(8, 3.4))
+    sc = ax.scatter(tab["q_in_lpm"][after], (tab["bhp_est_bar"] - tab["bhp_true_bar"])[after], c=tab["t_s"][after],
+                    s=4, cmap="viridis")
+    fig.colorbar(sc, ax=ax, label="time [s]")
+    for q in marks_lpm:
+        ax.axvline(q, color="0.5", ls=":", lw=1)
+    ax.set_xlabel("q_in [l/min]")
+    ax.set_ylabel("BHP estimate − truth [bar]")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def bhp_zoom_low_flow(tab, half_width_s=350.0):
+    """:func:`bhp_zoom` around the first time the main-pump flow is at its lowest."""
+    i_low = int(np.argmin(tab["q_in_lpm"] + 1e-6 * tab["t_s"]))
+    tz = tab["t_s"][i_low]
+    return bhp_zoom(tab, max(0.0, tz - half_width_s), min(tab["t_s"][-1], tz + half_width_s))
 
 
 def bhp_zoom(tab, t0, t1):

@@ -26,7 +26,7 @@ from numbers import Integral, Real
 
 from mpdlib.validate import check_choice, check_int, check_real, reject_unknown
 
-KINDS = ("float", "int", "bool", "str", "floats", "windows", "any")
+KINDS = ("float", "int", "bool", "str", "floats", "names", "windows", "any")
 
 
 def param(default, doc, unit="", lo=None, hi=None, lo_open=False, hi_open=False, choices=None, kind=None,
@@ -45,8 +45,9 @@ def param(default, doc, unit="", lo=None, hi=None, lo_open=False, hi_open=False,
         Allowed range of a number, or of every entry of a list of numbers.
     choices : tuple, optional
         Allowed values of a string.
-    kind : {"float", "int", "bool", "str", "floats", "windows", "any"}, optional
-        Inferred from the default when not given (``None`` defaults need it).
+    kind : {"float", "int", "bool", "str", "floats", "names", "windows", "any"}, optional
+        Inferred from the default when not given (``None`` defaults and lists of
+        names, ``"names"``: a list of strings from ``choices``, need it).
     optional : bool, optional
         Whether ``None`` is allowed; default: when the default is ``None``.
     used_if : dict, optional
@@ -88,6 +89,16 @@ def _range(m):
     return f"{lb}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{rb}"
 
 
+def _range_note(m):
+    """The allowed range in a parameters-cell comment: ``> 0``, ``≥ 1``, ``≤ 5``, or ``(0, 60]``."""
+    lo, hi = m["lo"], m["hi"]
+    if lo is not None and hi is not None:
+        return _range(m)
+    if lo is not None:
+        return f"{'>' if m['lo_open'] else '≥'} {lo:g}"
+    return f"{'<' if m['hi_open'] else '≤'} {hi:g}"
+
+
 def _check_value(name, v, m):
     """``v`` checked and normalised against the field metadata ``m``."""
     if v is None:
@@ -114,6 +125,10 @@ def _check_value(name, v, m):
         if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
             raise ValueError(f"{name} = {v!r} must be a list of numbers in {_range(m)} {unit}".rstrip())
         return [check_real(f"{name}[{i}]", x, **rng) for i, x in enumerate(v)]
+    if kind == "names":
+        if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+            raise ValueError(f"{name} = {v!r} must be a list of names from {list(m['choices'] or ())}")
+        return [check_choice(f"{name}[{i}]", x, m["choices"]) for i, x in enumerate(v)]
     if kind == "windows":
         from mpdlib.sensors.telemetry import check_windows
         return [list(w) for w in check_windows(name, v)]
@@ -194,7 +209,9 @@ def _same(a, b):
 # --------------------------------------------------------------------------- the parameters cell
 CELL_HEADER = "# generated from {path} by tools/parameter_cells.py: edit the schema, not this cell"
 RESERVED = (("chapter_id", '"scratch"', "set by tools/run_chapter.py"),
-            ("out_dir", '"."', "where the chapter writes <chapter_id>.results.csv and .metrics.json"))
+            ("out_dir", '"."', "where the chapter writes <chapter_id>.results.csv and .metrics.json"),
+            ("thesis_text", '""', "what the thesis did here: the studies entry's 'thesis:' text"))
+"""Names tools/run_chapter.py sets for every chapter; they come first in every parameters cell."""
 
 
 def parameters_cell(cls, comment_col=28):
@@ -209,10 +226,12 @@ def parameters_cell(cls, comment_col=28):
         extra = []
         if m["unit"]:
             extra.append(m["unit"])
-        if m["choices"]:
+        if m["choices"] and m["kind"] == "names":
+            extra.append("any of " + ", ".join(map(str, m["choices"])))
+        elif m["choices"]:
             extra.append(" | ".join(map(str, m["choices"])))
         elif m["kind"] in ("float", "int", "floats") and (m["lo"] is not None or m["hi"] is not None):
-            extra.append(_range(m))
+            extra.append(_range_note(m))
         if extra:
             note += f" [{'; '.join(extra)}]"
         rows.append((f.name, repr(default), note))

@@ -1,0 +1,164 @@
+"""The comparisons an estimation chapter can add to its one run: variants, outages, flow levels, filters, models.
+
+An estimation chapter (``notebooks/estimation.md``) runs one study and, for the
+names in its ``compare`` parameter (set per chapter in ``notebooks/studies.yml``),
+the comparisons of :data:`COMPARISONS`. Each comparison takes the chapter's
+:class:`EstimationChapter` and its :class:`~mpdlib.studies.estimation.StudyResult`
+and returns plain data: a dict of metrics (written to the chapter's metrics
+file under a stable key) and, for the page, the runs or rows it made. The page's
+text is :mod:`mpdlib.report.estimationpage`'s.
+
+========================  ==================================================================
+name                      what it compares
+========================  ==================================================================
+``friction_variants``     the chapter's filter against the same filter with one change:
+                          unscaled state, a tiny initial friction covariance, no change
+                          of q_in (does F_a converge, and why did the thesis find not?)
+``high_flow``             the largest BHP error at q_in >= 800 l/min after 300 s (7.2.2/7.2.3)
+``flow_levels``           the BHP error at each flow level held during the first BHP outage
+``outage_swap``           the same windows with the other sensor absent (figs 7.15/7.16)
+``switched_vs_single``    the switched bank against a single EKF (7.3)
+``compressible``          compressible against incompressible design model, continuous and
+                          delayed BHP (assignment item 2)
+========================  ==================================================================
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mpdlib.analysis.metrics import maxabs, rmse
+from mpdlib.studies.estimation import StudyConfig, run_study
+from mpdlib.studies.schema import param
+
+VARIANT_LABELS = {
+    "this": "this chapter's filter",
+    "unscaled": "unscaled state",
+    "tiny_friction_prior": "σ₀(friction) = 0.1 %",
+    "level_steps": "q_in held at 1000 l/min (level_steps profile)",
+}
+"""Display labels of the friction variants; the metrics and the claims use the keys."""
+
+
+def friction_variants(chapter, res):
+    """The chapter's filter against itself with one change (design plant, single EKF only).
+
+    Returns ``(metrics, runs)``: ``metrics`` holds ``variants`` (key -> run metrics) and
+    ``variant_labels``; ``runs`` maps the same keys to the runs (for the page).
+    """
+    p = chapter.study_params()
+    if p["plant"] != "design" or p["estimator_kind"] != "ekf":
+        return {}, {}
+    runs = {"this": res}
+    if p["scaled"]:
+        runs["unscaled"] = run_study(**{**p, "scaled": False})
+    runs["tiny_friction_prior"] = run_study(**{**p, "fric_std_rel": 1e-3})
+    if p["t_end_s"] >= 600:
+        runs["level_steps"] = run_study(**{**p, "flow_profile": "level_steps", "flow_scale": 1.0})
+    return ({"variants": {k: r.metrics for k, r in runs.items()},
+             "variant_labels": {k: VARIANT_LABELS[k] for k in runs}}, runs)
+
+
+def high_flow(chapter, res, q_min_lpm=800.0, after_s=300.0):
+    """Largest BHP error at ``q_in >= q_min_lpm`` after the first ``after_s`` seconds, bar."""
+    tab = res.table
+    e = tab["bhp_est_bar"] - tab["bhp_true_bar"]
+    sel = (tab["q_in_lpm"] >= q_min_lpm) & (tab["t_s"] >= after_s)
+    return {"bhp_max_at_800lpm_and_above_bar": maxabs(e[sel])}, None
+
+
+def flow_levels(chapter, res, min_seconds=30):
+    """BHP error at each flow level held at least ``min_seconds`` during the chapter's first BHP outage.
+
+    Returns ``({"long_outage_levels": {q_lpm: max error}}, rows)`` with rows
+    ``[q_lpm, seconds, rmse, max]`` (bar). Empty without a BHP outage.
+    """
+    p, tab = chapter.study_params(), res.table
+    if not p["bhp_outages_s"]:
+        return {"long_outage_levels": {}}, []
+    e = tab["bhp_est_bar"] - tab["bhp_true_bar"]
+    a, b = p["bhp_outages_s"][0]
+    w = (tab["t_s"] >= a) & (tab["t_s"] < b)
+    rows, levels = [], {}
+    for q in np.unique(np.round(tab["q_in_lpm"][w])):
+        sel = w & (np.abs(tab["q_in_lpm"] - q) < 0.5)
+        if sel.sum() >= min_seconds:
+            levels[float(q)] = float(np.max(np.abs(e[sel])))
+            rows.append([q, int(sel.sum()), rmse(e[sel]), levels[float(q)]])
+    return {"long_outage_levels": levels}, rows
+
+
+def outage_swap(chapter, res):
+    """The same outage windows with the other sensor absent instead; the largest BHP error in the windows, bar."""
+    p = chapter.study_params()
+    other = "bhp" if p["pout_outages_s"] else "pout"
+    wins = p["pout_outages_s"] or p["bhp_outages_s"]
+    alt = run_study(**{**p, "pout_outages_s": wins if other == "pout" else [],
+                       "bhp_outages_s": wins if other == "bhp" else []})
+    mine = max(o["bhp_max_bar"] for o in res.metrics["outages"])
+    theirs = max(o["bhp_max_bar"] for o in alt.metrics["outages"])
+    return {"outage_comparison": {"this_max_bar": mine, "other_sensor": other, "other_max_bar": theirs}}, alt
+
+
+def switched_vs_single(chapter, res):
+    """The switched bank against a single EKF on the same run."""
+    single = run_study(**{**chapter.study_params(), "estimator_kind": "ekf", "switch_edges_lpm": [400.0, 1100.0]})
+    return {"single_filter": single.metrics}, single
+
+
+def compressible(chapter, res):
+    """Compressible against incompressible design model, with continuous and with delayed BHP (same noise)."""
+    p = chapter.study_params()
+    rows, comp = [], {}
+    for label, bi, bd in (("continuous BHP", 1.0, 0.0), ("BHP every 30 s, 30 s late", 30.0, 30.0)):
+        for dm in ("incompressible", "compressible"):
+            same = dm == p["design_model"] and bi == p["bhp_interval_s"] and bd == p["bhp_delay_s"]
+            kw = {} if dm == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
+                                                  "model_tau_s": None}
+            r = res if same else run_study(**{**p, **kw, "design_model": dm, "bhp_interval_s": bi,
+                                              "bhp_delay_s": bd})
+            mm = r.metrics
+            comp[f"{dm}, {label}"] = mm
+            rows.append([label, dm, mm["bhp_rmse_bar"], mm["bhp_rmse_high_flow_bar"], mm["bhp_max_high_flow_bar"],
+                         mm["bhp_rmse_low_flow_bar"], mm["bhp_max_low_flow_bar"], mm["pout_rmse_bar"]])
+    return {"compressible_comparison": comp}, rows
+
+
+COMPARISONS = {
+    "high_flow": high_flow,
+    "flow_levels": flow_levels,
+    "outage_swap": outage_swap,
+    "switched_vs_single": switched_vs_single,
+    "compressible": compressible,
+    "friction_variants": friction_variants,
+}
+"""The comparisons by name, in the order a page shows them."""
+
+
+@dataclass(frozen=True)
+class EstimationChapter(StudyConfig):
+    """An estimation chapter: its study's parameters and the comparisons its page adds."""
+
+    KIND = "chapter"
+
+    compare: list = param([], "comparisons the page adds (mpdlib.analysis.comparisons)", kind="names",
+                          choices=tuple(COMPARISONS))
+
+    def study_params(self):
+        """The parameters of the chapter's study (without ``compare``)."""
+        p = self.asdict()
+        p.pop("compare")
+        return p
+
+
+def run_comparisons(chapter, res):
+    """Every comparison the chapter asks for, in page order: ``({name: data}, extra metrics)``.
+
+    ``variants`` is always among the metrics (empty without the friction variants).
+    """
+    data, extra = {}, {"variants": {}}
+    for name, fn in COMPARISONS.items():
+        if name in chapter.compare:
+            metrics, data[name] = fn(chapter, res)
+            extra.update(metrics)
+    return data, extra
