@@ -1,26 +1,25 @@
-"""Verification of the API RP 13D Herschel–Bulkley friction against analytic limits."""
+"""Verification of the API RP 13D Herschel–Bulkley friction against analytic limits.
+
+The exact references (Rabinowitsch–Mooney, concentric annulus, Blasius, Colebrook)
+are those of :mod:`mpdlib.analysis.verification.rheology`, which the well-model
+chapter shows; the closed form is checked against quadrature here.
+"""
 
 import numpy as np
 import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
+from mpdlib.analysis.verification.rheology import (api_wall_stress, blasius_fanning, colebrook_fanning,
+                                                    concentric_annulus_flow, hb_exact_shear_rate,
+                                                    hb_exact_wall_stress)
 from mpdlib.plant.wellsim import rheology as r
-
-
-def laminar_pipe_exact_shear_rate(tau_w, tau_y, K, n):
-    """Exact Herschel–Bulkley pipe flow, 8V/D = 4/tau_w^3 int_{tau_y}^{tau_w} tau^2 ((tau - tau_y)/K)^(1/n) dtau
-    (Rabinowitsch–Mooney), in closed form with X = tau_w - tau_y:
-    4 n X^((1+n)/n) / (K^(1/n) tau_w^3) [X^2/(1+3n) + 2 tau_y X/(1+2n) + tau_y^2/(1+n)]."""
-    X = tau_w - tau_y
-    return (4.0 * n * X ** ((1 + n) / n) / (K ** (1 / n) * tau_w ** 3)
-            * (X * X / (1 + 3 * n) + 2 * tau_y * X / (1 + 2 * n) + tau_y ** 2 / (1 + n)))
 
 
 def test_closed_form_matches_quadrature():
     tau_w, tau_y, K, n = 12.0, 4.0, 0.7, 0.6
     f = lambda t: t * t * ((t - tau_y) / K) ** (1.0 / n)
-    assert laminar_pipe_exact_shear_rate(tau_w, tau_y, K, n) == pytest.approx(
+    assert hb_exact_shear_rate(tau_w, tau_y, K, n) == pytest.approx(
         4.0 / tau_w ** 3 * quad(f, tau_y, tau_w)[0], rel=1e-10)
 
 
@@ -47,10 +46,10 @@ def test_power_law_pipe_is_exact():
     """tau_y = 0: the API wall stress equals the exact power-law (Rabinowitsch–Mooney) value."""
     K, n, D = 0.8, 0.6, 0.12
     for V in (1e-3, 0.05, 0.7, 2.0):
-        tau_api = r.wall_shear_stress(r.wall_shear_rate(V, D, r.geometry_factor(n, 0)), 0.0, K, n, 0)
-        tau_exact = brentq(lambda t: laminar_pipe_exact_shear_rate(t, 0.0, K, n) - 8 * V / D, 1e-9, 1e4,
-                           xtol=1e-14, rtol=1e-13)
-        assert tau_api == pytest.approx(tau_exact, rel=1e-9)
+        assert api_wall_stress(V, D, 0.0, K, n) == pytest.approx(hb_exact_wall_stress(V, D, 0.0, K, n), rel=1e-9)
+        # and the exact law itself: tau_w = K ((3n + 1)/(4n) 8V/D)^n for a power-law fluid
+        assert hb_exact_wall_stress(V, D, 0.0, K, n) == pytest.approx(K * ((3 * n + 1) / (4 * n) * 8 * V / D) ** n,
+                                                                      rel=1e-9)
 
 
 def test_bingham_pipe_matches_buckingham_reiner_to_its_known_order():
@@ -70,9 +69,8 @@ def test_bingham_pipe_matches_buckingham_reiner_to_its_known_order():
         assert tau_api / tau_exact - 1.0 == pytest.approx(xi ** 4 / 3.0, rel=1e-8, abs=1e-13)
     # with the exact numerical HB integral too (n = 1 is Buckingham–Reiner)
     V = 0.5
-    tau_exact = brentq(lambda t: laminar_pipe_exact_shear_rate(t, tau_y, mu, 1.0) - 8 * V / D,
-                       tau_y * (1 + 1e-9), 1e4, xtol=1e-13, rtol=1e-13)
-    tau_api = r.wall_shear_stress(r.wall_shear_rate(V, D, 1.0), tau_y, mu, 1.0, 0)
+    tau_exact = hb_exact_wall_stress(V, D, tau_y, mu, 1.0)
+    tau_api = api_wall_stress(V, D, tau_y, mu, 1.0)
     assert tau_api / tau_exact - 1 == pytest.approx((tau_y / tau_exact) ** 4 / 3, rel=1e-6)
 
 
@@ -83,9 +81,8 @@ def test_herschel_bulkley_pipe_within_method_accuracy():
     errs = []
     for tau_y in (5.0, 1.0, 0.1, 0.0):
         for V in (0.1, 0.5, 1.0, 3.0):
-            tau_exact = brentq(lambda t: laminar_pipe_exact_shear_rate(t, tau_y, K, n) - 8 * V / D,
-                               tau_y * (1 + 1e-9) + 1e-12, 1e4, xtol=1e-13, rtol=1e-13)
-            tau_api = r.wall_shear_stress(r.wall_shear_rate(V, D, r.geometry_factor(n, 0)), tau_y, K, n, 0)
+            tau_exact = hb_exact_wall_stress(V, D, tau_y, K, n)
+            tau_api = api_wall_stress(V, D, tau_y, K, n)
             if tau_y / tau_exact <= 0.55:
                 assert abs(tau_api / tau_exact - 1) < 0.025
             errs.append((tau_y, abs(tau_api / tau_exact - 1)))
@@ -100,8 +97,7 @@ def test_newtonian_annulus_tends_to_exact_concentric_annulus():
     prev = np.inf
     for kappa, tol in ((0.44, 0.012), (0.6, 0.005), (0.8, 1e-3), (0.9, 2e-4), (0.97, 2e-5)):
         Ro, Ri = 0.15, 0.15 * kappa
-        Q = np.pi * G / (8 * mu) * (Ro ** 4 - Ri ** 4 - (Ro ** 2 - Ri ** 2) ** 2 / np.log(Ro / Ri))
-        V = Q / (np.pi * (Ro ** 2 - Ri ** 2))
+        V = concentric_annulus_flow(G, mu, Ro, Ri) / (np.pi * (Ro ** 2 - Ri ** 2))
         dpdl = r.pressure_gradient(V, 1.0, 2 * (Ro - Ri), 1, 0.0, mu, 1.0)   # rho = 1: laminar
         err = abs(dpdl / G - 1)
         assert err < tol and err < prev
@@ -119,14 +115,15 @@ def test_power_law_annulus_is_exact_slot_flow():
 @pytest.mark.parametrize("Re", np.geomspace(4e3, 1e5, 15))
 def test_turbulent_newtonian_close_to_blasius(Re):
     f = r.friction_factor(Re, 1.0)
-    assert abs(f / (0.0791 * Re ** -0.25) - 1) < 0.02
+    assert abs(f / blasius_fanning(Re) - 1) < 0.02
 
 
 def test_turbulent_close_to_colebrook_smooth():
     for Re in (1e4, 3e4, 1e5):
-        # Colebrook smooth pipe, Darcy: 1/sqrt(fd) = -2 log10(2.51/(Re sqrt(fd)))
-        fd = brentq(lambda f: 1 / np.sqrt(f) + 2 * np.log10(2.51 / (Re * np.sqrt(f))), 1e-4, 1.0)
-        assert abs(r.friction_factor(Re, 1.0) / (fd / 4) - 1) < 0.05
+        f = colebrook_fanning(Re)
+        # it solves the smooth-pipe Colebrook law, Darcy: 1/sqrt(fd) = -2 log10(2.51/(Re sqrt(fd)))
+        assert 1 / np.sqrt(4 * f) == pytest.approx(-2 * np.log10(2.51 / (Re * np.sqrt(4 * f))), rel=1e-10)
+        assert abs(r.friction_factor(Re, 1.0) / f - 1) < 0.05
 
 
 def test_blend_is_smooth_and_monotone_through_transition():

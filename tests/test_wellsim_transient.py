@@ -1,8 +1,14 @@
-"""Transient verification: conservation, grid convergence, level response, zero flow, level errors."""
+"""Transient verification: conservation, grid convergence, level response, zero flow, level errors.
+
+The mass, grid, time-step, zero-flow and level-rate checks run the functions of
+:mod:`mpdlib.analysis.verification.transient` that the well-model chapter shows.
+"""
 
 import numpy as np
 import pytest
 
+from mpdlib.analysis.verification.transient import (grid_difference, level_rate, level_rate_check, mass_balance,
+                                                     run_flow_program, timestep_difference, zero_flow_check)
 from mpdlib.units import lpm_to_m3s
 from mpdlib.plant.wellsim import PumpSpec, WellLevelError, WellSimConfig, WellSimulator, agr_mud
 
@@ -10,50 +16,23 @@ Q = lpm_to_m3s(1000.0)
 LPM = lpm_to_m3s(1.0)
 
 
-def flow_program(system, k):
-    """Commanded (q_in, q_out, q_fill) at second k: steps of every pump, a stop of the main pump."""
-    q_in = Q if k < 1200 else (0.0 if k < 1800 else lpm_to_m3s(700.0))
-    q_out = q_in + (60 * LPM if (k // 300) % 2 else -60 * LPM)
-    q_fill = 0.0
-    if system == "ors":
-        q_fill = 100 * LPM if (k // 400) % 2 else 0.0
-        q_out += q_fill
-    return q_in, q_out, q_fill
-
-
 @pytest.mark.parametrize("system", ["agr", "ors"])
 def test_mass_conservation_3000_s(system):
-    sim = WellSimulator(system, n_cells=100)
-    o = sim.reset(*flow_program(system, 0))
-    m0 = o["mud_mass"]
-    rho_pit = sim.mud.density(sim.config.p0, sim.config.temperature.t_surface)
-    pumped = 0.0
-    for k in range(3000):
-        o = sim.step(1.0, *flow_program(system, k))
-        # implicit Euler: the end-of-step applied rates are the ones integrated
-        pumped += 1.0 * rho_pit * (o["q_in"] + o["q_fill"] - o["q_out"])
-    err = (o["mud_mass"] - m0) - pumped
-    assert abs(err) / o["mud_mass"] < 1e-9
-    assert o["mass_in_total"] > 5e4           # not vacuous: tens of tonnes moved in and out
-    assert abs((o["mass_in_total"] - o["mass_out_total"]) - pumped) / o["mud_mass"] < 1e-12
-
-
-def _bhp_series(system, n, T=400):
-    sim = WellSimulator(system, n_cells=n)
-    out = [sim.reset(Q, Q)["bhp"]]
-    for k in range(T):
-        q_in = Q if k < 100 else lpm_to_m3s(300.0)
-        out.append(sim.step(1.0, q_in, Q if k < 250 else q_in)["bhp"])
-    return np.array(out)
+    """The flow program of the chapter (steps of every pump, a stop of the main pump), 3000 s."""
+    run = run_flow_program(system, 100, 3000, Q)
+    mb = mass_balance(run)
+    assert mb["rel_err"] < 1e-9
+    assert run["m_in"] > 5e4                  # not vacuous: tens of tonnes moved in and out
+    assert abs((run["m_in"] - run["m_out"]) - run["pumped"]) / run["mass"] < 1e-12
 
 
 @pytest.mark.parametrize("system", ["agr", "ors"])
 def test_grid_convergence(system):
     """Doubling the volumes changes BHP by < 0.1 bar at steady flow and through a transient."""
-    a, b = _bhp_series(system, 100), _bhp_series(system, 200)
-    assert abs(a[0] - b[0]) < 0.1e5
-    assert np.max(np.abs(a - b)) < 0.1e5
-    assert np.ptp(a) > 2e5           # the transient moves BHP by several bar
+    g = grid_difference(*(run_flow_program(system, n, 400, Q) for n in (100, 200)))
+    assert g["diff_steady_bar"] < 0.1
+    assert g["diff_max_bar"] < 0.1
+    assert g["range_bar"] > 2.0          # the transient moves BHP by several bar
 
 
 @pytest.mark.parametrize("system", ["agr", "ors"])
@@ -68,23 +47,13 @@ def test_steady_state_is_a_fixed_point(system):
     assert abs(o["q_bit"] * sim.hyd.density(sim.p)[sim.grid.n_string - 1] / sim.rho_pit - Q) < 1e-12
 
 
-def _dhdt(sim, q_in, q_out, t_settle=200, t_meas=100):
-    sim.reset(Q, Q)
-    for _ in range(t_settle):
-        o = sim.step(1.0, q_in, q_out)
-    h1 = o["h"]
-    for _ in range(t_meas):
-        o = sim.step(1.0, q_in, q_out)
-    return (o["h"] - h1) / t_meas
-
-
 @pytest.mark.parametrize("system", ["agr", "ors"])
 def test_level_follows_flow_imbalance_incompressible_limit(system):
     """beta -> inf, alpha = 0: dh/dt = (q_in - q_out)/A (eqs 3.2, 3.5) within 0.1 %."""
     mud = agr_mud().with_(beta=1e13, alpha=0.0)
     sim = WellSimulator(system, mud=mud, n_cells=40)
     for dq in (200 * LPM, -150 * LPM):
-        rate = _dhdt(sim, Q, Q - dq)
+        rate = level_rate(sim, Q, Q, Q - dq)
         assert rate == pytest.approx(dq / sim.A, rel=1e-3)
 
 
@@ -94,28 +63,27 @@ def test_level_follows_flow_imbalance_compressible(system):
     the well below it, whose pressure rises with p_out (sum V rho_ref/beta * dp_out/dh per metre):
     dh/dt = rho_pit dq / (dM/dh + C_well dp_out/dh) within 0.1 %. That is (q_in - q_out)/A to
     within the compressibility of riser and well (< 3 %: 1.2 % AGR, 2.8 % ORS)."""
-    sim = WellSimulator(system, n_cells=40)
-    dq = 200 * LPM
-    rate = _dhdt(sim, Q, Q - dq)
-    _, _, dMdh, dpdh = sim.riser.state(sim.h - 0.5 * rate * 100)
-    assert rate == pytest.approx(sim.rho_pit * dq / (dMdh + sim.hyd.cap.sum() * dpdh), rel=1e-3)
-    assert rate == pytest.approx(dq / sim.A, rel=0.03)
+    r = level_rate_check(system, Q, 200 * LPM, n_cells=40)
+    assert r["ideal"] == pytest.approx(200 / 60000 / 0.652, rel=1e-12)     # (q_in - q_out)/A by hand
+    assert abs(r["incompressible_rel_err"]) < 1e-3
+    assert abs(r["compressible_vs_prediction"]) < 1e-3
+    assert -0.03 < r["compressible_vs_ideal"] < -0.005     # slower than (q_in - q_out)/A, by the compression
 
 
 @pytest.mark.parametrize("system", ["agr", "ors"])
 def test_zero_flow_zero_friction(system):
+    z = zero_flow_check(system, 60, 1000.0)
+    assert z["friction_0"] == 0.0 and z["gradient_at_rest"] == 0.0
+    # the yield-stress jump: 5 l/min already gives a large part of the friction at 1000 l/min
+    assert 0.2 < z["friction_5_bar"] / z["friction_ref_bar"] < 0.8
+    assert z["friction_5_bar"] < z["friction_80_bar"] < z["friction_ref_bar"]
+    # static: nothing moves
+    assert z["bhp_drift_bar"] < 1e-8 and z["level_drift"] < 1e-12
     sim = WellSimulator(system, n_cells=60)
     o = sim.reset(0.0, 0.0)
     c = sim.friction_curve([0.0, LPM * 5, LPM * 80, Q])
-    assert c["friction"][0] == 0.0
     assert o["bhp"] == pytest.approx(c["bhp_static"][0], abs=1e-6)
-    # the yield-stress jump: 5 l/min already gives a large part of the friction at 1000 l/min
-    assert 0.2 < c["friction"][1] / c["friction"][3] < 0.8
     assert np.all(np.diff(c["friction"]) > 0)
-    # static: nothing moves
-    for _ in range(10):
-        o2 = sim.step(1.0, 0.0, 0.0)
-    assert abs(o2["bhp"] - o["bhp"]) < 1e-3 and o2["h"] == pytest.approx(o["h"], abs=1e-12)
 
 
 def test_level_leaving_the_riser_raises():
@@ -172,12 +140,10 @@ def test_bad_commands_and_agr_fill_are_refused():
 def test_substeps_agree_with_single_step():
     """Implicit Euler at 1 s against 8 substeps: through a 700 l/min ramp of the main pump the
     BHP agrees to 0.2 bar (first-order time error; 0.05 bar through a 500 l/min ramp at 100 volumes)."""
-    out = {}
-    for n in (1, 8):
-        sim = WellSimulator("agr", n_cells=40, config=WellSimConfig(substeps=n))
-        sim.reset(Q, Q)
-        out[n] = np.array([sim.step(1.0, 0.3 * Q if k > 5 else Q, Q)["bhp"] for k in range(150)])
-    assert np.max(np.abs(out[1] - out[8])) < 0.2e5
+    r = timestep_difference(40, Q, substeps=8, T=150)
+    assert r["max_diff"] < 0.2e5
+    assert r["max_diff"] > 1e3                      # not vacuous: the ramp does make a time error
+    assert np.ptp(r["bhp_1"]) > 1.5e5               # and moves BHP by bar
 
 
 def test_pressure_profile_shape():
