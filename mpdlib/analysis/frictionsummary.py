@@ -6,10 +6,13 @@
   fit without its curve.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mpdlib.units import bar_to_pa, lpm_to_m3s
 from mpdlib.validate import check_positive
+from mpdlib.studies.schema import Schema, param
 
 
 def headline(result, q_ref_lpm=1000.0):
@@ -57,3 +60,19 @@ def chapter_metrics(results):
                   "jump_at_first_flow_bar": float(h["jump_bar"]),
                   "fits": {n: {k: v for k, v in f.items() if k != "curve_bar"} for n, f in res["fits"].items()}}
     return out
+
+
+@dataclass(frozen=True)
+class FrictionChapter(Schema):
+    """Parameters of the ``friction`` chapter (thesis chapter 4)."""
+
+    KIND = "friction"
+
+    q_max_lpm: float = param(2000.0, "highest steady main-pump flow of the curve", "l/min", lo=0.0, lo_open=True)
+    n_flows: int = param(201, "flows sampled between 0 and q_max_lpm (plus a dense set below 100 l/min)", lo=10)
+    fit_min_lpm: float = param(80.0, "lower end of the range where the polynomial fits are made", "l/min", lo=0.0)
+    pwl_breakpoints_lpm: list = param([0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
+                                      "breakpoints of the piecewise-linear fit", "l/min", lo=0.0, kind="floats")
+    n_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
+    h_agr_m: float = param(2120.0, "AGR riser mud level (table 6.2)", "m", lo=0.0, lo_open=True)
+    h_ors_m: float = param(2020.0, "ORS riser mud level (table 6.3)", "m", lo=0.0, lo_open=True)

@@ -16,6 +16,8 @@ the pressures along depth. Pressures in Pa inside; the curves are in bar and l/m
 as their keys say.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mpdlib import units
@@ -25,6 +27,7 @@ from mpdlib.params import THESIS_INITIAL_ESTIMATE, WellParams
 from mpdlib.plant.wellsim import WellSimulator
 from mpdlib.plant.wellsim.config import check_system
 from mpdlib.validate import check_real
+from mpdlib.studies.schema import Schema, param
 
 CURVE_KEYS = ("q", "bhp_hifi", "bhp_pit", "bhp_fit", "pout_hifi", "pout_pit", "pout_fit", "comp", "temp", "fric_hifi")
 """Columns of a :func:`pressure_drop_curves` result: flow (l/min); BHP and p_out of the
@@ -230,3 +233,17 @@ def profile_comparison(system, cv, q_lpm, n_cells=100, well=None):
     return {"profile": pr, "z_simplified": z, "p_simplified": p_s,
             "difference": np.interp(pr["z_annulus"], z, p_s) - pr["p_annulus"],
             "pump_depth": well.h_r, "surface_depth": well.h_r - cv["h"]}
+
+
+@dataclass(frozen=True)
+class PressureDropChapter(Schema):
+    """Parameters of the ``pressure-drop`` chapter."""
+
+    KIND = "pressure-drop"
+
+    flows_lpm: list = param([0.0, 100.0, 250.0, 500.0, 750.0, 1000.0, 1250.0, 1500.0, 1750.0, 2000.0],
+                            "steady main-pump flows compared", "l/min", lo=0.0, kind="floats")
+    profile_flow_lpm: float = param(1000.0, "flow of the along-depth comparison", "l/min", lo=0.0)
+    n_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
+    h_agr_m: float = param(2120.0, "AGR riser mud level (table 6.2)", "m", lo=0.0, lo_open=True)
+    h_ors_m: float = param(2020.0, "ORS riser mud level (table 6.3)", "m", lo=0.0, lo_open=True)

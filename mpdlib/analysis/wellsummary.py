@@ -13,13 +13,14 @@ The descriptive half of the ``well-model`` chapter (its verification is in
 SI unless a key names an edge unit (``_bar``, ``_lpm``).
 """
 
-from dataclasses import fields
+from dataclasses import dataclass, fields
 
 from mpdlib.plant.wellsim import WellSimConfig, WellSimulator
 from mpdlib.plant.wellsim.calibration import BHP_TARGET, FA_TARGET, Q_REF, calibration_report
 from mpdlib.plant.wellsim.config import SYSTEMS, THESIS_LEVEL, check_system
 from mpdlib.units import m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_real
+from mpdlib.studies.schema import Schema, param
 
 GEOMETRY_TEXT = {
     "pump_depth": "extraction pump depth h_r (thesis)", "total_depth": "well depth d (thesis)",
@@ -168,3 +169,17 @@ def calibration_summary(system, n_cells=100):
             "metrics": {f"calibration_bhp_{system}_bar": float(cal["bhp_ref_bar"]),
                         f"calibration_F_a_{system}": float(cal["F_a"]),
                         f"calibration_friction_{system}_bar": float(cal["friction_ref_bar"])}}
+
+
+@dataclass(frozen=True)
+class WellModelChapter(Schema):
+    """Parameters of the ``well-model`` chapter (the verification of the high-fidelity well)."""
+
+    KIND = "well-model"
+
+    n_cells: int = param(100, "control volumes along string and annulus together", lo=4, hi=5000)
+    t_end_s: float = param(3000.0, "length of the transient checks (mass, grid, pump stop, speed)", "s",
+                           lo=200.0, hi=1e5)
+    q_ref_lpm: float = param(1000.0, "main-pump flow of the calibration and of the pressure profiles", "l/min",
+                             lo=0.0, lo_open=True)
+    dq_level_lpm: float = param(200.0, "flow imbalance of the level-rate check", "l/min", lo=0.0, lo_open=True)

@@ -93,6 +93,18 @@ class ScaledFilter:
         """Per-step quantities beyond the state to record (none for a single filter)."""
         return {}
 
+    # --- the measurements of one step (both filters) --------------------------
+    def _predicted(self, x, kinds, q_ins):
+        """The model's measurements ``h(x)`` (eqs 3.3-3.4 / 3.6-3.7) of the kinds fused at a step, Pa, 1-D."""
+        return np.array([self.model.p_out(x) if k == "pout" else self.model.bhp(x, q) for k, q in zip(kinds, q_ins)])
+
+    def _unpack(self, meas):
+        """``(kinds, z, q_ins, R)`` of a list of ``(kind, value, q_in)`` entries."""
+        kinds = [m[0] for m in meas]
+        z = np.array([m[1] for m in meas], dtype=float)
+        R = np.diag([self.sigma_pout ** 2 if k == "pout" else self.sigma_bhp ** 2 for k in kinds])
+        return kinds, z, [m[2] for m in meas], R
+
     def summary(self):
         """Final quantities beyond the state for the run's metrics (none for a single filter)."""
         return {}
@@ -165,9 +177,7 @@ class AugmentedEKF(ScaledFilter, ExtendedKalmanFilter):
         return np.array(rows) * self.scale  # chain rule: dh/ds = dh/dx * S
 
     def _hx(self, x_scaled, kinds, q_ins):
-        x = x_scaled[:, 0] * self.scale
-        return np.array([[self.model.p_out(x) if k == "pout" else self.model.bhp(x, q)]
-                         for k, q in zip(kinds, q_ins)])
+        return self._predicted(x_scaled[:, 0] * self.scale, kinds, q_ins).reshape(-1, 1)
 
     def update_many(self, meas):
         """Fuse several measurements taken at this step in one joint update.
@@ -182,10 +192,8 @@ class AugmentedEKF(ScaledFilter, ExtendedKalmanFilter):
         self.last_kinds = ()
         if not meas:
             return
-        kinds = [m[0] for m in meas]
-        z = np.array([[m[1]] for m in meas], dtype=float)
-        q_ins = [m[2] for m in meas]
-        R = np.diag([self.sigma_pout ** 2 if k == "pout" else self.sigma_bhp ** 2 for k in kinds])
+        kinds, z, q_ins, R = self._unpack(meas)
+        z = z.reshape(-1, 1)
         self.dim_z = len(meas)
         self.update(z, lambda xs: self._rows(kinds, q_ins), lambda xs: self._hx(xs, kinds, q_ins), R=R)
         self.P = 0.5 * (self.P + self.P.T)

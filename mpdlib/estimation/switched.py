@@ -100,21 +100,10 @@ class SwitchedEKF:
             f.restore(s)
 
     # --- views the loop and the recorder read --------------------------------
-    @property
-    def model(self):
-        return self.ekf.model
-
-    @property
-    def dt(self):
-        return self.ekf.dt
-
-    @property
-    def x_phys(self):
-        return self.ekf.x_phys
-
-    @property
-    def P_phys(self):
-        return self.ekf.P_phys
+    model = property(lambda self: self.ekf.model, doc="The active filter's design model.")
+    dt = property(lambda self: self.ekf.dt, doc="The filter step, s.")
+    x_phys = property(lambda self: self.ekf.x_phys, doc="The active filter's estimate, physical units.")
+    P_phys = property(lambda self: self.ekf.P_phys, doc="The active filter's covariance, physical units.")
 
     def innovation(self):
         """The active filter's last innovation (see :meth:`mpdlib.estimation.ekf.ScaledFilter.innovation`)."""

@@ -148,9 +148,7 @@ class AugmentedUKF(ScaledFilter, UnscentedKalmanFilter):
 
     # --- measurement update ----------------------------------------------
     def _hx(self, s, kinds, q_ins):
-        x = s * self.scale
-        return np.array([self.model.p_out(x) if k == "pout" else self.model.bhp(x, q)
-                         for k, q in zip(kinds, q_ins)])
+        return self._predicted(s * self.scale, kinds, q_ins)
 
     def update_many(self, meas):
         """Fuse several measurements taken at this step in one joint unscented update.
@@ -164,10 +162,7 @@ class AugmentedUKF(ScaledFilter, UnscentedKalmanFilter):
         self.last_kinds = ()
         if not meas:
             return
-        kinds = [m[0] for m in meas]
-        q_ins = [m[2] for m in meas]
-        z = np.array([m[1] for m in meas], dtype=float)
-        R = np.diag([self.sigma_pout ** 2 if k == "pout" else self.sigma_bhp ** 2 for k in kinds])
+        kinds, z, q_ins, R = self._unpack(meas)
         self.sigmas_f = self.points_fn.sigma_points(self.x, self.P)  # from the current (x, P), see module doc
         self.update(z, R=R, hx=lambda s: self._hx(s, kinds, q_ins))
         self.P = 0.5 * (self.P + self.P.T)

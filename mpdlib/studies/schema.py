@@ -233,7 +233,7 @@ def parameters_cell(cls, comment_col=28):
         elif m["kind"] in ("float", "int", "floats") and (m["lo"] is not None or m["hi"] is not None):
             extra.append(_range_note(m))
         if extra:
-            note += f" [{'; '.join(extra)}]"
+            note += " — " + ", ".join(extra)
         rows.append((f.name, repr(default), note))
     for name, value, note in rows:
         code = f"{name} = {value}"
