@@ -19,6 +19,7 @@ from mpdlib.estimation.fusion import DelayedFusion
 from mpdlib.model.friction import Linear, Q_REF
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import RECONSTRUCTED_TRUTH, WellParams
+from mpdlib.studies import build
 from mpdlib.studies.profiles import make_profile
 from mpdlib.studies.estimation import StudyConfig, run_study
 
@@ -132,13 +133,13 @@ def test_design_model_two_parameter_case_hand_worked():
 # ----------------------------------------------------------------- the design model
 def noise_free_ekf_run(cfg, n_steps):
     """Drive the runner's EKF, started at the truth, with exact measurements; P_phys after each step."""
-    well = cfg.well()
+    well = build.well(cfg)
     prof = make_profile(cfg.flow_profile, cfg.system, well.q_max)
-    model = SimplifiedModel(cfg.system, well, cfg.friction_model())
-    ekf = cfg.estimator(model, prof.at(0.0)[0])
-    tr = cfg.truth()
+    model = SimplifiedModel(cfg.system, well, build.friction_model(cfg))
+    ekf = build.estimator(cfg, model, prof.at(0.0)[0])
+    tr = build.truth(cfg)
     x = np.array([tr.h, tr.rho_a, tr.F_a])
-    sc = cfg.sensors()
+    sc = build.sensors(cfg)
     every, delay = int(sc.bhp_interval_s), int(sc.bhp_delay_s)
     fus = DelayedFusion(ekf, delay + 1)
     queue, out = {}, []
@@ -338,3 +339,47 @@ def test_refusals():
         idf.from_study(plant="wellsim")
     with pytest.raises(ValueError, match="process_noise"):
         idf.from_study(process_noise="bogus")
+
+
+# ----------------------------------------------------------------- the chapter's base study, the sweep runner
+def test_setup_params_experiment_and_wave():
+    S = idf.Setup(t_end_s=600.0, sigma_bhp_bar=0.4)
+    assert S.params(bhp_interval_s=30.0) == dict(system="agr", t_end_s=600.0, q_max_lpm=2000.0, sigma_pout_bar=0.05,
+                                                 sigma_bhp_bar=0.4, bhp_interval_s=30.0)
+    e = S.experiment(**idf.TELEMETRY["delayed"])
+    assert e.q_std[0] > 0 and e.q_std[2] == 0                          # "plant" noise: level only
+    assert [c.sigma for c in e.channels] == [units.bar_to_pa(0.05), units.bar_to_pa(0.4)]
+    assert e.channels[1].interval_s == 30.0 and e.channels[1].delay_s == 30.0
+    q = idf.profile_flows(S.wave(100.0, 120.0, "square"), np.arange(0.0, 601.0))
+    assert units.m3s_to_lpm(q[:, 0]).max() == pytest.approx(1100.0) and np.allclose(q[:, 0], q[:, 1])
+    m = S.design_model("ors")
+    assert m.system == "ors" and m.well.q_max == pytest.approx(units.lpm_to_m3s(2000.0))
+    for bad in (dict(system="xyz"), dict(t_end_s=0.0), dict(q_mean_lpm=3000.0), dict(target_rel=-0.1)):
+        with pytest.raises(ValueError):
+            idf.Setup(**bad)
+
+
+def test_bound_through_the_sweep_runner_equals_the_direct_one(tmp_path):
+    """The bound as a study of mpdlib.studies.sweep (local executor, one table row per point) is the direct one."""
+    from mpdlib.studies.sweep import read_rows, register_study, run_sweep
+
+    base = dict(system="agr", t_end_s=1800.0)
+
+    def crlb_point(seed=None, **kw):  # the bound is deterministic; the seed only labels the run
+        b = idf.from_study(process_noise="plant", **kw).run(times=[kw["t_end_s"]])
+        return {"rel": float(b.friction_rel()[-1]), "sigma_bar": float(units.pa_to_bar(b.friction_std()[-1]))}
+
+    register_study("crlb-test", crlb_point)
+    grid = {("bhp_interval_s", "bhp_delay_s"): [(1.0, 0.0), (30.0, 30.0)], "sigma_bhp_bar": [0.1, 0.2, 0.4]}
+    rep = run_sweep("crlb-test", tmp_path / "crlb.jsonl", base=base, grid=grid, seeds=[1], executor="local")
+    rows = [r for r in read_rows(tmp_path / "crlb.jsonl", latest=True) if r["status"] == "ok"]
+    assert rep.n_ok == 6 and len(rows) == 6
+    seen = set()
+    for r in rows:
+        p = r["params"]
+        direct = idf.friction_bound(process_noise="plant", times=[1800.0], **base, **{
+            k: p[k] for k in ("bhp_interval_s", "bhp_delay_s", "sigma_bhp_bar")})
+        assert r["metrics"]["rel"] == direct.friction_rel()[-1]
+        assert r["metrics"]["sigma_bar"] == units.pa_to_bar(direct.friction_std()[-1])
+        seen.add((p["bhp_interval_s"], p["sigma_bhp_bar"]))
+    assert seen == {(iv, s) for iv in (1.0, 30.0) for s in (0.1, 0.2, 0.4)}

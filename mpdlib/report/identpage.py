@@ -1,0 +1,190 @@
+"""The identifiability chapter's presentation: its figures, glued numbers and metrics file.
+
+The figures draw the plain data of :mod:`mpdlib.analysis.identsweeps` and
+:mod:`mpdlib.analysis.identcases` (relative bounds are fractions of the true
+friction at 1000 l/min; flows in l/min, pressures in bar, times in s). Each
+returns its :class:`matplotlib.figure.Figure`.
+"""
+
+import json
+import math
+import os
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import LogNorm
+
+from mpdlib.analysis.identifiability import EXCITATIONS
+
+TEL_LABEL = {"continuous": "BHP every second", "delayed": "BHP every 30 s, 30 s late"}
+"""Labels of the telemetries of :data:`mpdlib.analysis.identifiability.TELEMETRY`."""
+
+REL_LABEL = "σ / friction at 1000 l/min"
+
+
+def bound_vs_ekf(mc, target_bar, target_rel, n_seeds):
+    """The CRLBs, the EKF's std and its RMS error along the run (:func:`~mpdlib.analysis.identcases.monte_carlo`)."""
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    for ax, (key, d) in zip(axes, mc["curves"].items()):
+        ax.semilogy(d["t"], d["plant"], "k", lw=1.6, label="CRLB, true plant")
+        ax.semilogy(d["t"], d["ekfq"], "C0--", lw=1.4, label="CRLB with the EKF's random walks")
+        ax.semilogy(d["t"], d["ekf"], "C1:", lw=2.0, label="EKF covariance (seed 1)")
+        ax.semilogy(d["t"], d["rms"], "C3", lw=1.0, alpha=0.8, label=f"EKF RMS error, {n_seeds} seeds")
+        ax.axhline(target_bar, color="0.5", ls="-.", lw=1, label=f"{100.0 * target_rel:.0f} % of the friction")
+        ax.set_title(TEL_LABEL[key])
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel("σ of friction at 1000 l/min [bar]")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def excitation_map(emap, base_amp_lpm, base_period_s, target_rel):
+    """The relative bound over amplitude x period (:func:`~mpdlib.analysis.identsweeps.excitation_map`)."""
+    amps, periods, grid = emap["amplitudes_lpm"], emap["periods_s"], emap["rel"]
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8), sharey=True)
+    norm = LogNorm(vmin=max(1e-3, min(g[g > 0].min() for g in grid.values())), vmax=max(g.max() for g in grid.values()))
+    for ax, (key, g) in zip(axes, grid.items()):
+        pc = ax.pcolormesh(periods, amps, g, norm=norm, cmap="viridis", shading="nearest")
+        if amps.size > 1 and periods.size > 1 and g.min() < target_rel < g.max():
+            ax.contour(periods, amps, g, levels=[target_rel], colors="w", linewidths=1.5)
+        ax.plot(base_period_s, base_amp_lpm, "r*", ms=10)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_title(TEL_LABEL[key])
+        ax.set_xlabel("period [s]")
+    axes[0].set_ylabel("amplitude of q_in [l/min]")
+    fig.colorbar(pc, ax=axes, label=REL_LABEL)
+    return fig
+
+
+def amplitude_line(line, thesis_rel, target_rel):
+    """The relative bound against the amplitude, sine and square (:func:`~mpdlib.analysis.identsweeps.amplitude_line`).
+
+    ``thesis_rel[telemetry]`` is the bound on the nominal profile.
+    """
+    fine = line["amplitudes_lpm"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    for ax, key in zip(axes, TEL_LABEL):
+        for kind, st in zip(EXCITATIONS, ("C0", "C2")):
+            ax.loglog(fine[1:], line["rel"][key, kind][1:], st, lw=1.5, label=f"{kind}, period {line['period_s']:g} s")
+        ax.loglog(fine[1:], line["line_fit"][key], "k:", lw=1, label="straight-line fit estimate (sine)")
+        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
+        ax.axhline(thesis_rel[key], color="C3", lw=1.2, label="thesis's nominal profile")
+        ax.axhline(line["no_excitation_rel"][key], color="C1", ls="--", lw=1, label="q_in constant (priors only)")
+        ax.set_title(TEL_LABEL[key])
+        ax.set_xlabel("amplitude of q_in [l/min]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel(REL_LABEL)
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def noise(sweep, sigma_bhp_bar, marks, target_rel):
+    """The relative bound against the BHP noise (:func:`~mpdlib.analysis.identsweeps.noise_sweep`).
+
+    ``marks[design][telemetry]``: the bound at the thesis's sensor noise ``sigma_bhp_bar``.
+    """
+    s_bhp = sweep["sigma_bhp_bar"]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
+    for ax, dname in zip(axes, marks):
+        for key, ls in zip(TEL_LABEL, ("-", "--")):
+            for sp, col in zip(sweep["sigma_pout_bar"], ("C0", "C1", "C2")):
+                ax.loglog(s_bhp, sweep["rel"][dname, key, sp], color=col, ls=ls, lw=1.3,
+                          label=f"σ_pout {sp:g} bar, {TEL_LABEL[key]}")
+            ax.plot(sigma_bhp_bar, marks[dname][key], "ko", ms=6, mfc="none")
+        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
+        ax.set_title(dname)
+        ax.set_xlabel("σ of BHP [bar]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel(REL_LABEL)
+    axes[0].legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def telemetry(sweep, realtime, marks, target_rel):
+    """The relative bound against the BHP interval per delay, and along the run (:mod:`~mpdlib.analysis.identsweeps`).
+
+    ``marks[design]``: the bound with BHP every 30 s and 30 s late.
+    """
+    fig, axes = plt.subplots(1, 3, figsize=(10, 3.5))
+    for ax, dname in zip(axes[:2], marks):
+        for dly, col in zip(sweep["delays_s"], ("C0", "C1", "C2", "C3")):
+            ax.loglog(sweep["intervals_s"], sweep["rel"][dname, dly], "o-", color=col, ms=3, lw=1.2,
+                      label=f"delay {dly:g} s")
+        ax.plot(30.0, marks[dname], "ko", ms=8, mfc="none")
+        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
+        ax.set_title(dname, fontsize=9)
+        ax.set_xlabel("BHP interval [s]")
+        ax.grid(alpha=0.3, which="both")
+    axes[0].set_ylabel(REL_LABEL)
+    axes[0].legend(fontsize=7)
+    for dly, c in realtime["curves"].items():
+        axes[2].semilogy(c["t"], c["rel"], lw=1.2, label=f"delay {dly:g} s")
+    axes[2].axhline(target_rel, color="0.5", ls="-.", lw=1)
+    axes[2].set_xlabel("t [s]")
+    axes[2].set_title(f"nominal profile, BHP every {realtime['interval_s']:g} s", fontsize=9)
+    axes[2].legend(fontsize=7)
+    axes[2].grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
+def ratio(sweep, plants, target_rel):
+    """The relative bound against the friction-to-hydrostatic ratio (:func:`~mpdlib.analysis.identsweeps.ratio_sweep`).
+
+    ``plants``: system -> its design plant's ratio (a fraction), marked by a vertical line.
+    """
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for (dname, key), r in sweep["rel"].items():
+        col = {"thesis's nominal profile": "C3", "q_in constant": "C1"}.get(dname, "C0")
+        ax.loglog(sweep["ratio_pct"], r, color=col, ls="-" if key == "continuous" else "--", lw=1.3,
+                  label=f"{dname}, {TEL_LABEL[key]}")
+    for (system, r), col in zip(plants.items(), ("k", "0.4")):
+        ax.axvline(100 * r, color=col, lw=1, ls=":")
+    for system, r in plants.items():
+        ax.text(100 * r, ax.get_ylim()[1], f" {system.upper()}", fontsize=7, va="top")
+    ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
+    ax.set_xlabel("friction at 1000 l/min / hydrostatic BHP [%]")
+    ax.set_ylabel(REL_LABEL)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=6, ncol=2, loc="lower left")
+    fig.tight_layout()
+    return fig
+
+
+# --------------------------------------------------------------------------- numbers in the text, metrics file
+def glue(**values):
+    """Glue each value under its name for ``{glue:text}`` roles (numpy scalars as Python numbers), not displayed."""
+    from myst_nb import glue as _glue
+
+    for name, v in values.items():
+        _glue(name, v.item() if isinstance(v, np.generic) else v, display=False)
+
+
+def jsonable(v):
+    """``v`` with numpy types as Python ones, tuples and arrays as lists, dict keys as strings, NaN/inf as None."""
+    if isinstance(v, dict):
+        return {str(k): jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [jsonable(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+def write_metrics(out_dir, chapter_id, params, metrics):
+    """Write ``<out_dir>/<chapter_id>.metrics.json`` (sorted keys, :func:`jsonable`); returns the path."""
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
+    with open(path, "w") as fh:
+        json.dump(jsonable({"chapter": chapter_id, "parameters": params, "metrics": metrics}), fh, indent=2,
+                  sort_keys=True)
+    return path
