@@ -49,6 +49,7 @@ from mpdlib.model.friction import Q_REF, Linear
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams, check_system
 from mpdlib.studies.profiles import FlowProfile, make_profile
+from mpdlib.studies.schema import Schema, param
 from mpdlib.validate import check_choice, check_positive, check_real
 
 __all__ = [
@@ -249,3 +250,35 @@ class Setup:
     def design_model(self, system=None):
         """The design model of chapter 3 with linear friction (of ``system``, default this one's)."""
         return SimplifiedModel(system or self.system, WellParams(q_max=units.lpm_to_m3s(self.q_max_lpm)), Linear())
+
+
+@dataclass(frozen=True)
+class IdentifiabilityChapter(Schema):
+    """Parameters of the ``identifiability`` chapter."""
+
+    KIND = "identifiability"
+
+    system: str = param("agr", "the system", choices=("agr", "ors"))
+    t_id_s: float = param(1800.0, "horizon of the question: identifiable within 30 minutes", "s", lo=0.0,
+                          lo_open=True)
+    target_rel: float = param(0.10, "friction at 1000 l/min known to within this fraction (one sigma)", lo=0.0,
+                              lo_open=True)
+    q_mean_lpm: float = param(1000.0, "mean main-pump flow of the excitation profiles", "l/min", lo=0.0)
+    q_max_lpm: float = param(2000.0, "pump limit (table 6.1)", "l/min", lo=0.0, lo_open=True)
+    amp_min_lpm: float = param(5.0, "smallest excitation amplitude of the grid (log-spaced)", "l/min", lo=0.0,
+                               lo_open=True)
+    amp_max_lpm: float = param(800.0, "largest excitation amplitude of the grid", "l/min", lo=0.0, lo_open=True)
+    n_amp: int = param(9, "amplitudes of the grid", lo=2)
+    period_min_s: float = param(60.0, "shortest excitation period of the grid", "s", lo=0.0, lo_open=True)
+    period_max_s: float = param(1200.0, "longest excitation period of the grid", "s", lo=0.0, lo_open=True)
+    n_period: int = param(9, "periods of the grid, log-spaced", lo=2)
+    n_fine: int = param(40, "amplitudes of the fine line used to find the smallest amplitude", lo=2)
+    base_amp_lpm: float = param(50.0, "a modest q_in oscillation (the base case of the later sweeps)", "l/min",
+                                lo=0.0)
+    base_period_s: float = param(600.0, "its period", "s", lo=0.0, lo_open=True)
+    sigma_pout_bar: float = param(0.05, "p_out noise (as in the estimation chapters)", "bar", lo=0.0, lo_open=True)
+    sigma_bhp_bar: float = param(0.2, "BHP noise", "bar", lo=0.0, lo_open=True)
+    sigma_sp_bar: float = param(0.5, "standpipe-pressure noise", "bar", lo=0.0, lo_open=True)
+    n_seeds: int = param(30, "Monte-Carlo runs of the EKF per telemetry case", lo=1)
+    wellsim_cells: int = param(40, "control volumes of the high-fidelity well (for its standpipe pressure)", lo=4,
+                               hi=5000)
