@@ -13,10 +13,13 @@ def fake_metrics():
            "h_err_final_m": 0.1, "rho_err_final_kgm3": -0.1, "bhp_max_steady_bar": 0.1,
            "bhp_max_below_80lpm_bar": 1.0, "bhp_max_high_flow_bar": 1.0,
            "variants": {"σ₀(friction) = 0.1 %": {"fqref_err_final_rel": -0.07}}}
-    ctl = {"runs": {"measured BHP": {"time_saturated_s": 100.0, "max_abs_dev_after_ramp_up_bar": 11.0,
-                                     "iae_bar_s": 100.0},
-                    "estimated BHP": {"iae_bar_s": 110.0, "max_abs_dev_bar": 9.0},
-                    "estimated BHP, none below 400 l/min": {"max_abs_dev_bar": 7.0}}}
+    ctl = {"runs": {"measured": {"time_saturated_s": 100.0, "max_abs_dev_after_ramp_up_bar": 11.0,
+                                 "iae_bar_s": 100.0},
+                    "estimated": {"iae_bar_s": 110.0, "max_abs_dev_bar": 9.0},
+                    "estimated_gated": {"max_abs_dev_bar": 7.0}},
+           "run_parameters": {"estimated_gated": {"bhp_min_flow_lpm": 400.0}},
+           "run_labels": {"measured": "measured BHP", "estimated": "estimated BHP",
+                          "estimated_gated": "estimated BHP, none below 400 l/min"}}
     fits = {s: {"fits": {"linear": {"max_above_bar": 2.0}, "affine": {"max_above_bar": 0.3},
                          "piecewise": {"max_below_bar": 0.1}}} for s in ("agr", "ors")}
     m = {c: copy.deepcopy(est) for c in ledger_chapters()}
@@ -86,3 +89,42 @@ def test_the_ledger_chapter_runs_after_every_chapter_it_reads():
     studies = yaml.safe_load((Path(__file__).resolve().parent.parent / "notebooks" / "studies.yml").read_text())
     after = set(studies["chapters"]["claims"]["after"])
     assert set(ledger_chapters()) <= after, sorted(set(ledger_chapters()) - after)
+
+
+CONTROL_CLAIMS = ("the PI controller saturates the pumps",
+                  "more than 10 bar of deviation when the main pump ramps back up after a connection",
+                  "tracking on estimated BHP is slower but close to tracking on measured BHP",
+                  "with BHP missing at low flow the true deviation is smaller, though the estimate is off")
+
+
+def test_control_claims_read_run_keys_not_display_labels():
+    """Renaming every run's display label changes no control claim: the claims read the stable run keys."""
+    m = fake_metrics()
+    before = {r["claim"]: r for r in evaluate(m)}
+    for c in ("control-tracking-agr", "control-connection-ors"):
+        m[c]["run_labels"] = {k: f"renamed run {i}" for i, k in enumerate(m[c]["run_labels"])}
+    after = {r["claim"]: r for r in evaluate(m)}
+    for text in CONTROL_CLAIMS:
+        assert after[text] == before[text] and after[text]["verdict"] in ("confirmed", "differs", "contradicted")
+    assert "below 400 l/min" in after[CONTROL_CLAIMS[3]]["number"]
+
+
+@pytest.mark.parametrize("chapter, run, key, value, claim, verdict", [
+    ("control-tracking-agr", "measured", "time_saturated_s", 0.0, 0, "contradicted"),
+    ("control-connection-ors", "measured", "max_abs_dev_after_ramp_up_bar", 8.0, 1, "differs"),
+    ("control-tracking-agr", "estimated", "iae_bar_s", 200.0, 2, "differs"),
+    ("control-connection-ors", "estimated_gated", "max_abs_dev_bar", 12.0, 3, "contradicted"),
+])
+def test_control_claims_follow_the_run_keyed_numbers(chapter, run, key, value, claim, verdict):
+    m = fake_metrics()
+    assert {r["claim"]: r["verdict"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == "confirmed"
+    m[chapter]["runs"][run][key] = value
+    assert {r["claim"]: r["verdict"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == verdict
+
+
+def test_a_control_claim_names_the_missing_run_key():
+    m = fake_metrics()
+    m["control-connection-ors"]["runs"]["estimated BHP, none below 400 l/min"] = \
+        m["control-connection-ors"]["runs"].pop("estimated_gated")   # a label used as a key is not read
+    with pytest.raises(MissingInput, match="runs/estimated_gated/max_abs_dev_bar"):
+        evaluate(m)

@@ -160,20 +160,20 @@ def _switched(m):
 
 
 def _saturate(m):
-    t = get(m, "control-tracking-agr", "runs", "measured BHP", "time_saturated_s")
+    t = get(m, "control-tracking-agr", "runs", "measured", "time_saturated_s")
     return (f"AGR tracking on measured BHP: {t:.0f} s at a pump limit", "confirmed" if t > 0 else "contradicted",
             "A 5 bar step needs tens of metres of level; at 1000 l/min of imbalance that takes longer than a step.")
 
 
 def _connection(m):
-    v = get(m, "control-connection-ors", "runs", "measured BHP", "max_abs_dev_after_ramp_up_bar")
+    v = get(m, "control-connection-ors", "runs", "measured", "max_abs_dev_after_ramp_up_bar")
     return (f"max deviation from the ramp-up on: {v:.2f} bar", "confirmed" if v > 10 else "differs",
             "The level raised during the hold reaches the bit only when the gel breaks, together with the friction.")
 
 
 def _est_vs_meas(m):
-    e = get(m, "control-tracking-agr", "runs", "estimated BHP", "iae_bar_s")
-    me = get(m, "control-tracking-agr", "runs", "measured BHP", "iae_bar_s")
+    e = get(m, "control-tracking-agr", "runs", "estimated", "iae_bar_s")
+    me = get(m, "control-tracking-agr", "runs", "measured", "iae_bar_s")
     close = 0.8 <= e / me <= 1.25
     return (f"AGR tracking (same steps): IAE {e:.0f} on estimated vs {me:.0f} bar·s on measured BHP",
             "confirmed" if close else "differs",
@@ -182,9 +182,10 @@ def _est_vs_meas(m):
 
 
 def _gated(m):
-    g = get(m, "control-connection-ors", "runs", "estimated BHP, none below 400 l/min", "max_abs_dev_bar")
-    e = get(m, "control-connection-ors", "runs", "estimated BHP", "max_abs_dev_bar")
-    return (f"max deviation {g:.2f} bar without BHP below 400 l/min, {e:.2f} bar with it",
+    g = get(m, "control-connection-ors", "runs", "estimated_gated", "max_abs_dev_bar")
+    e = get(m, "control-connection-ors", "runs", "estimated", "max_abs_dev_bar")
+    q = get(m, "control-connection-ors", "run_parameters", "estimated_gated", "bhp_min_flow_lpm")
+    return (f"max deviation {g:.2f} bar without BHP below {q:g} l/min, {e:.2f} bar with it",
             "confirmed" if g < e else "contradicted",
             "The estimate keeps the old friction, so the controller raises the level less and overshoots less."
             if g < e else "Without BHP the controller acts on a worse estimate and deviates more.")

@@ -1,0 +1,75 @@
+"""Figures of the control chapters (``notebooks/control.md``).
+
+Each function draws one figure from the runs of a chapter,
+``{run key: ControlResult}`` (:func:`mpdlib.studies.controlchapter.run_plan`),
+one panel per run titled by its display label (``labels``), and returns the
+:class:`~matplotlib.figure.Figure`. The tables are already in edge units (bar,
+l/min, s).
+"""
+
+import matplotlib.pyplot as plt
+
+
+def _panels(runs, height):
+    fig, axes = plt.subplots(len(runs), 1, figsize=(9, height * len(runs)), sharex=True, squeeze=False)
+    return fig, axes[:, 0]
+
+
+def bhp_tracking(runs, labels):
+    """True BHP against the set point with the ±2.5 and ±5 bar bands, and the estimate where it was used."""
+    fig, axes = _panels(runs, 2.8)
+    for ax, (k, r) in zip(axes, runs.items()):
+        t = r.table
+        ax.fill_between(t["t_s"], t["ref_bar"] - 5, t["ref_bar"] + 5, color="0.92", label="±5 bar")
+        ax.fill_between(t["t_s"], t["ref_bar"] - 2.5, t["ref_bar"] + 2.5, color="0.82", label="±2.5 bar")
+        ax.plot(t["t_s"], t["ref_bar"], "k--", lw=1, label="set point")
+        ax.plot(t["t_s"], t["bhp_true_bar"], "k", lw=1.4, label="truth")
+        if r.params["feedback"] == "estimated":
+            ax.plot(t["t_s"], t["bhp_est_bar"], color="tab:red", lw=1, label="estimate (used)")
+        ax.set_title(labels[k], fontsize=9)
+        ax.set_ylabel("BHP [bar]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=5)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    return fig
+
+
+def pump_flows(runs, labels):
+    """Pump flows of each run, the pump limits (dotted), and shading where the controller sat at a limit."""
+    fig, axes = _panels(runs, 2.6)
+    for ax, (k, r) in zip(axes, runs.items()):
+        t, q_max = r.table, r.params["q_max_lpm"]
+        sat = t["ctrl_saturated"] > 0
+        ax.fill_between(t["t_s"], 0, q_max, where=sat, color="tab:orange", alpha=0.15, step="mid", label="at a limit")
+        ax.plot(t["t_s"], t["q_in_lpm"], label="q_in (main pump)")
+        ax.plot(t["t_s"], t["q_out_lpm"], label="q_out (extraction)")
+        if r.params["system"] == "ors":
+            ax.plot(t["t_s"], t["q_fill_lpm"], label="q_f (fill)")
+        for q in (0.0, q_max):
+            ax.axhline(q, color="k", ls=":", lw=0.8)
+        ax.set_title(labels[k], fontsize=9)
+        ax.set_ylabel("flow [l/min]")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    return fig
+
+
+def controller_terms(result):
+    """The controller's proportional, integral and feed-forward terms (l/min), and the estimate's BHP error."""
+    t = result.table
+    fig, axes = plt.subplots(2, 1, figsize=(9, 5), sharex=True)
+    axes[0].plot(t["t_s"], t["u_p_lpm"], label="proportional")
+    axes[0].plot(t["t_s"], t["u_i_lpm"], label="integral")
+    axes[0].plot(t["t_s"], t["u_ff_lpm"], label="feed-forward")
+    axes[0].set_ylabel("term [l/min]")
+    axes[0].legend(fontsize=7)
+    axes[1].plot(t["t_s"], t["bhp_est_bar"] - t["bhp_true_bar"], color="tab:red", lw=1)
+    axes[1].set_ylabel("estimate − truth [bar]")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig

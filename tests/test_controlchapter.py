@@ -1,0 +1,308 @@
+"""The chapter-8 pages: schema and plan of runs (studies.controlchapter), KPIs and findings (analysis.controlkpis),
+the summary page (analysis.controlsummary), the figures (report.controlplots) and the files they write."""
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from mpdlib.analysis import controlkpis as kp  # noqa: E402
+from mpdlib.analysis import controlsummary as cs  # noqa: E402
+from mpdlib.analysis.claims import CLAIMS  # noqa: E402
+from mpdlib.report import controlplots  # noqa: E402
+from mpdlib.studies.control import ControlConfig  # noqa: E402
+from mpdlib.studies.controlchapter import (RUN_KEYS, ControlChapter, chapter_document, plan,  # noqa: E402
+                                           run_labels, run_plan, write_outputs)
+from mpdlib.studies.schema import parameters_cell  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+CONN = dict(system="ors", scenario="connection", feedforward_compare=True)
+
+
+@dataclass
+class Fake:
+    """A stand-in for a ControlResult: table, metrics, params."""
+
+    table: dict
+    metrics: dict
+    params: dict
+
+
+def fake_metrics(i, connection=False):
+    m = {k: float(10 * i + j + 1) for j, (k, _, _) in enumerate(kp.KPIS)}
+    if connection:
+        m["max_abs_dev_after_ramp_up_bar"] = 11.0 + i
+        m["max_abs_dev_during_hold_bar"] = 1.0
+    return m
+
+
+def fake_run(kw, i):
+    cfg = ControlConfig.from_params(**kw)
+    t = np.arange(0.0, 5.0)
+    table = {"t_s": t, "ref_bar": 1660.0 + 0 * t, "bhp_true_bar": 1660.0 + 0.1 * t, "bhp_est_bar": 1660.0 + 0.2 * t,
+             "q_in_lpm": 500.0 + 0 * t, "q_out_lpm": 500.0 - t, "q_fill_lpm": 0 * t, "ctrl_saturated": 0 * t,
+             "u_p_lpm": t, "u_i_lpm": -t, "u_ff_lpm": 0 * t}
+    return Fake(table, fake_metrics(i, cfg.scenario == "connection"), cfg.asdict())
+
+
+def fake_runs(cfg):
+    return {k: fake_run(kw, i) for i, (k, kw) in enumerate(plan(cfg).items())}
+
+
+# --------------------------------------------------------------------------- schema and plan
+@pytest.mark.parametrize("schema, notebook", [(ControlChapter, "control.md"),
+                                              (cs.ControlSummary, "control-summary.md")])
+def test_the_notebooks_parameters_cell_is_the_schemas(schema, notebook):
+    import jupytext
+    nb = jupytext.read(REPO / "notebooks" / notebook)
+    cell = next(c for c in nb.cells if "parameters" in c.metadata.get("tags", []))
+    assert cell.source.splitlines()[0] == parameters_cell(schema).splitlines()[0]   # the cell names its schema
+    ns = {}
+    exec(cell.source, ns)
+    assert schema.from_namespace(ns) == schema()
+
+
+def test_the_chapter_keeps_its_parameters_names_and_defaults():
+    assert ControlChapter.defaults() == dict(
+        system="agr", scenario="tracking", step_every_measured_s=1000.0, step_every_estimated_s=1000.0,
+        q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False, tau_c_s=300.0,
+        t_end_s=None, seed=1, wellsim_cells=100)
+
+
+def test_a_tracking_chapter_runs_measured_and_estimated_bhp_with_their_own_steps():
+    cfg = ControlChapter.from_params(system="ors", step_every_measured_s=500.0, step_every_estimated_s=800.0)
+    p = plan(cfg)
+    assert list(p) == ["measured", "estimated"]
+    assert (p["measured"]["feedback"], p["measured"]["step_every_s"]) == ("measured", 500.0)
+    assert (p["estimated"]["feedback"], p["estimated"]["step_every_s"]) == ("estimated", 800.0)
+    assert run_labels(cfg) == {"measured": "measured BHP", "estimated": "estimated BHP"}
+
+
+def test_a_connection_chapter_adds_the_gated_run_and_the_feedforward_twins():
+    cfg = ControlChapter.from_params(**CONN, bhp_min_flow_lpm=350.0)
+    p = plan(cfg)
+    assert tuple(p) == RUN_KEYS
+    assert p["estimated_gated"]["bhp_min_flow_lpm"] == 350.0 and "bhp_min_flow_lpm" not in p["estimated"]
+    assert all(p[k]["feedforward"] for k in p if k.endswith("_ff"))
+    assert not any("feedforward" in p[k] for k in p if not k.endswith("_ff"))
+    for k in ("measured", "estimated", "estimated_gated"):
+        assert {**p[k], "feedforward": True} == p[k + "_ff"]
+    labels = run_labels(cfg)
+    assert labels["estimated_gated"] == "estimated BHP, none below 350 l/min"
+    assert labels["estimated_gated_ff"] == "estimated BHP, none below 350 l/min + feed-forward"
+    assert list(plan(ControlChapter.from_params(system="ors", scenario="connection"))) == \
+        ["measured", "estimated", "estimated_gated"]
+
+
+def test_every_run_of_the_plan_is_a_valid_study_with_the_chapters_common_parameters():
+    cfg = ControlChapter.from_params(**CONN, seed=4, tau_c_s=200.0, t_end_s=900.0)
+    for kw in plan(cfg).values():
+        c = ControlConfig.from_params(**kw)
+        assert (c.system, c.scenario, c.seed, c.tau_c_s, c.t_end_s) == ("ors", "connection", 4, 200.0, 900.0)
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(scenario="connection", step_every_measured_s=500.0),
+     r"step_every_measured_s = 500 is ignored with scenario = 'connection'"),
+    (dict(feedforward_compare=True), r"feedforward_compare = True is ignored with scenario = 'tracking'"),
+    (dict(scenario="connection", bhp_min_flow_lpm=0.0), r"bhp_min_flow_lpm = 0 l/min is out of range"),
+    (dict(q_in_lpm=2500.0), r"q_in_lpm = 2500 .* exceed q_max_lpm; allowed range \[0, 2000\] l/min"),
+    (dict(system="abc"), r"system = 'abc' is not allowed"),
+    (dict(wellsim_cells=2), r"wellsim_cells = 2 is out of range"),
+    (dict(t_end_s=300.5), r"t_end_s = 300.5 s must be a whole multiple of Ts_s"),
+    (dict(step_every="x"), r"unknown control chapter parameter name\(s\) \['step_every'\]"),
+])
+def test_bad_chapter_parameters_are_refused_before_any_run(kw, message):
+    with pytest.raises(ValueError, match=message):
+        ControlChapter.from_params(**kw)
+
+
+def test_run_plan_calls_the_runner_once_per_planned_run():
+    cfg = ControlChapter.from_params(**CONN)
+    calls = []
+    runs = run_plan(cfg, runner=lambda **kw: calls.append(kw) or len(calls))
+    assert calls == list(plan(cfg).values()) and list(runs) == list(plan(cfg)) and runs["estimated_gated_ff"] == 6
+
+
+# --------------------------------------------------------------------------- the files
+def test_the_metrics_file_keys_runs_by_identifier_and_the_csv_keeps_its_layout(tmp_path):
+    cfg = ControlChapter.from_params(**CONN)
+    runs, labels = fake_runs(cfg), run_labels(cfg)
+    json_path, csv_path = write_outputs(str(tmp_path), "ch", cfg, runs, labels, {"hold": {"dh_m": 1.5}})
+    doc = json.loads(Path(json_path).read_text())
+    assert doc["chapter"] == "ch" and doc["parameters"] == cfg.asdict()
+    m = doc["metrics"]
+    assert list(m["runs"]) == list(m["run_parameters"]) == list(m["run_labels"]) == list(RUN_KEYS)
+    assert m["run_labels"] == labels and m["runs"]["estimated"] == runs["estimated"].metrics
+    assert m["run_parameters"]["estimated_gated"]["bhp_min_flow_lpm"] == 400.0 and m["hold"] == {"dh_m": 1.5}
+    rows = list(csv.reader(Path(csv_path).open()))
+    assert rows[0] == ["run"] + list(runs["measured"].table)
+    assert len(rows) == 1 + 5 * len(RUN_KEYS)
+    assert rows[1][0] == "measured BHP" and rows[-1][0] == "estimated BHP, none below 400 l/min + feed-forward"
+    assert float(rows[2][3]) == pytest.approx(1660.1)   # bhp_true_bar at t = 1 s
+    with pytest.raises(ValueError, match=r"no display label for run\(s\) \['estimated_gated_ff'\]"):
+        chapter_document("ch", cfg, runs, {k: v for k, v in labels.items() if k != "estimated_gated_ff"})
+
+
+def test_renaming_every_display_label_changes_no_control_claim():
+    """The ledger's four control claims read what the chapters write by run key, whatever the labels say."""
+    metrics = {}
+    for cid, kw in (("control-tracking-agr", dict(system="agr", mud_rho_ref_kgm3=1840.0)),
+                    ("control-connection-ors", CONN)):
+        cfg = ControlChapter.from_params(**kw)
+        runs = fake_runs(cfg)
+        metrics[cid] = {lab: chapter_document(cid, cfg, runs, labels)["metrics"]
+                        for lab, labels in (("as shown", run_labels(cfg)),
+                                            ("renamed", {k: f"run no. {i}" for i, k in enumerate(runs)}))}
+    control = [c for c in CLAIMS if set(c.chapters) <= set(metrics)]
+    assert len(control) == 4
+    for c in control:
+        shown = c.evaluate({cid: m["as shown"] for cid, m in metrics.items()})
+        renamed = c.evaluate({cid: m["renamed"] for cid, m in metrics.items()})
+        assert shown == renamed and shown[1] in ("confirmed", "differs", "contradicted")
+
+
+def test_a_short_real_chapter_writes_its_files(tmp_path):
+    cfg = ControlChapter.from_params(system="ors", t_end_s=20.0, wellsim_cells=20)
+    runs = run_plan(cfg)
+    json_path, _ = write_outputs(str(tmp_path), "real", cfg, runs, run_labels(cfg))
+    doc = json.loads(Path(json_path).read_text())
+    assert doc["metrics"]["run_parameters"]["estimated"]["feedback"] == "estimated"
+    assert set(doc["metrics"]["runs"]["measured"]) >= {k for k, _, _ in kp.KPIS}
+
+
+# --------------------------------------------------------------------------- KPIs and findings
+def test_the_kpi_table_has_one_row_per_run_and_the_ramp_up_column_for_a_connection():
+    cfg = ControlChapter.from_params(**CONN)
+    metrics, labels = {k: r.metrics for k, r in fake_runs(cfg).items()}, run_labels(cfg)
+    headers, rows = kp.kpi_table(metrics, labels, "connection")
+    assert headers[:3] == ["run", "max abs(BHP − ref) [bar]", "max abs(BHP − ref) from the ramp-up on [bar]"]
+    assert len(headers) == 2 + len(kp.KPIS) and [r[0] for r in rows] == list(labels.values())
+    assert rows[1][2] == metrics["estimated"]["max_abs_dev_after_ramp_up_bar"]
+    headers, rows = kp.kpi_table({"measured": metrics["measured"]}, labels, "tracking")
+    assert len(headers) == 1 + len(kp.KPIS) and rows[0][1:] == [metrics["measured"][k] for k, _, _ in kp.KPIS]
+
+
+def test_the_findings_follow_the_numbers():
+    m = {"measured": dict(time_saturated_s=0.0, iae_bar_s=100.0, time_outside_5_bar_s=30.0, max_abs_dev_bar=9.0,
+                          max_abs_dev_after_ramp_up_bar=10.0, est_max_bar=1.0),
+         "estimated": dict(time_saturated_s=5.0, iae_bar_s=150.0, time_outside_5_bar_s=40.0, max_abs_dev_bar=8.0,
+                           est_max_bar=2.0),
+         "estimated_gated": dict(iae_bar_s=120.0, max_abs_dev_bar=8.0, est_max_bar=3.0)}
+    assert kp.saturation(m) == {"measured_s": 0.0, "estimated_s": 5.0, "seen": False}
+    assert kp.tracking(m)["iae_ratio"] == 1.5 and kp.tracking(m)["outside_5_estimated_s"] == 40.0
+    assert kp.ramp_up(m) == {"max_dev_bar": 10.0, "above_thesis": False}     # "more than 10 bar"
+    g = kp.gated(m)
+    assert not g["smaller"] and (g["gated_iae_bar_s"], g["gated_est_max_bar"], g["est_max_bar"]) == (120.0, 3.0, 2.0)
+    m["estimated_gated"]["max_abs_dev_bar"] = 7.9
+    assert kp.gated(m)["smaller"]
+    assert kp.feedforward(m) == []
+
+
+def test_the_feedforward_comparison_pairs_each_run_with_its_twin():
+    m = {"measured": dict(iae_bar_s=100.0, max_abs_dev_bar=9.0), "estimated": dict(iae_bar_s=80.0, max_abs_dev_bar=5.0),
+         "measured_ff": dict(iae_bar_s=60.0, max_abs_dev_bar=7.0), "estimated_ff": dict(iae_bar_s=90.0,
+                                                                                        max_abs_dev_bar=4.0),
+         "lonely_ff": dict(iae_bar_s=1.0, max_abs_dev_bar=1.0)}
+    assert kp.feedforward_pairs(m) == [("measured", "measured_ff"), ("estimated", "estimated_ff")]
+    assert [c["better"] for c in kp.feedforward(m)] == [True, False]
+    headers, rows = kp.feedforward_table(m, {"measured": "M", "estimated": "E"})
+    assert headers[0] == "feedback" and rows == [["M", 100.0, 60.0, 9.0, 7.0], ["E", 80.0, 90.0, 5.0, 4.0]]
+
+
+def test_the_hold_window_reads_the_change_over_the_stopped_main_pump():
+    t = np.arange(0.0, 2000.0)
+    table = {"t_s": t, "h_true_m": 0.01 * t, "pout_true_bar": 0.002 * t, "bhp_true_bar": -0.001 * t}
+    p = {"conn_start_s": 500.0, "conn_ramp_s": 60.0, "conn_hold_s": 1000.0}
+    h = kp.hold(table, p)
+    assert (h["from_s"], h["to_s"]) == (660.0, 1560.0)
+    assert h["dh_m"] == pytest.approx(0.01 * 899) and h["dbhp_bar"] == pytest.approx(-0.001 * 899)
+    assert h["dpout_bar"] == pytest.approx(0.002 * 899)
+    assert kp.hold(table, p, settle_s=0.0)["dh_m"] == pytest.approx(0.01 * 999)
+    assert kp.hold({c: v[:300] for c, v in table.items()}, p) is None      # the run ends before the hold
+    with pytest.raises(ValueError, match=r"settle_s = -1 s is out of range"):
+        kp.hold(table, p, settle_s=-1.0)
+
+
+# --------------------------------------------------------------------------- the summary page
+def summary_docs(tmp_path, relabel=False):
+    for cid, kw in (("control-tracking-agr", dict(system="agr")), ("control-tracking-ors", dict(system="ors")),
+                    ("control-connection-ors", CONN)):
+        cfg = ControlChapter.from_params(**kw)
+        runs = fake_runs(cfg)
+        labels = {k: f"x{j}" for j, k in enumerate(runs)} if relabel else run_labels(cfg)
+        write_outputs(str(tmp_path), cid, cfg, runs, labels)
+    return cs.load_chapters(str(tmp_path), cs.CONTROL_CHAPTERS)
+
+
+def test_the_summary_reads_every_chapter_and_orders_its_claims(tmp_path):
+    docs = summary_docs(tmp_path)
+    headers, rows = cs.kpi_table(docs)
+    assert headers[:3] == ["chapter", "run", "max dev [bar]"] and len(rows) == 2 + 2 + 6
+    assert rows[0][:2] == ["{doc}`control-tracking-agr`", "measured BHP"]
+    claims = cs.claims(docs)
+    texts = [c[0] for c in claims]
+    assert texts[0].startswith("more than 10 bar") and texts[1].startswith("with BHP missing")
+    assert texts[2].endswith("(AGR)") and texts[3] == "the pumps saturate (AGR tracking)"
+    assert texts[4].endswith("(ORS)") and texts[5] == "the pumps saturate (ORS tracking)"
+    assert texts[6:] == [f"beyond the thesis: friction feed-forward on the connection ({x})"
+                         for x in ("measured BHP", "estimated BHP", "estimated BHP, none below 400 l/min")]
+    assert all(len(c) == 3 and c[2] for c in claims)
+
+
+def test_the_summary_claims_do_not_depend_on_the_display_labels(tmp_path):
+    a = cs.claims(summary_docs(tmp_path / "a"))
+    b = cs.claims(summary_docs(tmp_path / "b", relabel=True))
+    assert [c[1:] for c in a] == [c[1:] for c in b] and a[:6] == b[:6]
+
+
+def test_the_summary_verdicts_follow_the_numbers(tmp_path):
+    docs = summary_docs(tmp_path)
+    runs = docs["control-tracking-agr"]["metrics"]["runs"]
+    runs["estimated"]["iae_bar_s"] = 1.4 * runs["measured"]["iae_bar_s"]
+    runs["measured"]["time_saturated_s"] = 0.0
+    v = {c[0]: c[2] for c in cs.claims(docs)}
+    assert v["on estimated BHP tracking is slower but close to measured BHP (AGR)"] == "confirmed"
+    assert v["the pumps saturate (AGR tracking)"] == "not seen"
+    runs["estimated"]["iae_bar_s"] = 1.6 * runs["measured"]["iae_bar_s"]
+    assert {c[0]: c[2] for c in cs.claims(docs)}[
+        "on estimated BHP tracking is slower but close to measured BHP (AGR)"] == "differs"
+
+
+def test_the_summary_refuses_unknown_or_repeated_chapters_and_names_a_missing_file(tmp_path):
+    with pytest.raises(ValueError, match=r"chapters\[0\] = 'nominal-agr' is not allowed"):
+        cs.ControlSummary.from_params(chapters=["nominal-agr"])
+    with pytest.raises(ValueError, match=r"must list each chapter once"):
+        cs.ControlSummary.from_params(chapters=["control-tracking-agr", "control-tracking-agr"])
+    with pytest.raises(FileNotFoundError, match=r"run chapter 'control-tracking-agr' first"):
+        cs.load_chapters(str(tmp_path), ["control-tracking-agr"])
+
+
+def test_the_summary_writes_its_claims(tmp_path):
+    cfg = cs.ControlSummary()
+    path = cs.write_summary(str(tmp_path), "control-summary", cfg, [["a claim", "1 bar", "confirmed"]])
+    doc = json.loads(Path(path).read_text())
+    assert doc == {"chapter": "control-summary", "parameters": {"chapters": list(cs.CONTROL_CHAPTERS)},
+                   "metrics": {"claims": [{"claim": "a claim", "number": "1 bar", "verdict": "confirmed"}]}}
+
+
+# --------------------------------------------------------------------------- the figures
+def test_the_figures_draw_one_titled_panel_per_run():
+    cfg = ControlChapter.from_params(**CONN)
+    runs, labels = fake_runs(cfg), run_labels(cfg)
+    fig = controlplots.bhp_tracking(runs, labels)
+    assert [ax.get_title() for ax in fig.axes] == list(labels.values())
+    assert len(fig.axes[1].get_lines()) == 3 and len(fig.axes[0].get_lines()) == 2   # the estimate where used
+    fig = controlplots.pump_flows(runs, labels)
+    assert len(fig.axes) == len(runs) and len(fig.axes[0].get_lines()) == 3 + 2     # q_in, q_out, q_f; limits
+    assert fig.axes[0].get_lines()[-1].get_ydata()[0] == 2000.0
+    fig = controlplots.controller_terms(runs["estimated"])
+    assert [len(ax.get_lines()) for ax in fig.axes] == [3, 1]
+    plt.close("all")
