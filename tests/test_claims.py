@@ -12,7 +12,8 @@ def fake_metrics():
     est = {"fqref_err_final_rel": 0.002, "fqref_std_final_bar": 0.03, "fqref_true_final_bar": 6.0,
            "h_err_final_m": 0.1, "rho_err_final_kgm3": -0.1, "bhp_max_steady_bar": 0.1,
            "bhp_max_below_80lpm_bar": 1.0, "bhp_max_high_flow_bar": 1.0,
-           "variants": {"σ₀(friction) = 0.1 %": {"fqref_err_final_rel": -0.07}}}
+           "variants": {"tiny_friction_prior": {"fqref_err_final_rel": -0.07}},
+           "variant_labels": {"tiny_friction_prior": "σ₀(friction) = 0.1 %"}}
     ctl = {"runs": {"measured": {"time_saturated_s": 100.0, "max_abs_dev_after_ramp_up_bar": 11.0,
                                  "iae_bar_s": 100.0},
                     "estimated": {"iae_bar_s": 110.0, "max_abs_dev_bar": 9.0},
@@ -128,3 +129,31 @@ def test_a_control_claim_names_the_missing_run_key():
         m["control-connection-ors"]["runs"].pop("estimated_gated")   # a label used as a key is not read
     with pytest.raises(MissingInput, match="runs/estimated_gated/max_abs_dev_bar"):
         evaluate(m)
+
+
+def test_every_claim_reads_stable_keys_never_display_labels():
+    """Each key a claim asks for is an identifier (snake_case), the chapter an id: no label, no unit sign."""
+    import ast
+    import inspect
+    import re
+
+    from mpdlib.analysis import claims
+    tree = ast.parse(inspect.getsource(claims))
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", None) == "get"]
+    assert len(calls) >= 20
+    for call in calls:
+        chapter, *path = call.args[1:]
+        if isinstance(chapter, ast.Constant):
+            assert re.fullmatch(r"[a-z0-9-]+", chapter.value), chapter.value
+        for key in path:
+            if isinstance(key, ast.Constant):
+                assert re.fullmatch(r"[a-z0-9_]+", key.value), f"claim reads display label {key.value!r}"
+
+
+def test_renaming_the_friction_variant_labels_changes_no_claim():
+    m = fake_metrics()
+    before = evaluate(m)
+    for c in m.values():
+        if "variant_labels" in c:
+            c["variant_labels"] = {k: f"renamed {k}" for k in c["variant_labels"]}
+    assert evaluate(m) == before

@@ -16,6 +16,8 @@ import math
 import os
 from dataclasses import dataclass
 
+from mpdlib.studies.schema import Schema, param
+
 
 class MissingInput(KeyError):
     """A metric a claim needs is not in the chapters' metrics files."""
@@ -59,7 +61,7 @@ def load_metrics(book_dir, chapters):
 def _fa_normal(m):
     err = get(m, "nominal-agr", "fqref_err_final_rel")
     sd = get(m, "nominal-agr", "fqref_std_final_bar") / get(m, "nominal-agr", "fqref_true_final_bar")
-    tiny = get(m, "nominal-agr", "variants", "σ₀(friction) = 0.1 %", "fqref_err_final_rel")
+    tiny = get(m, "nominal-agr", "variants", "tiny_friction_prior", "fqref_err_final_rel")
     ok = abs(err) < 0.05 and sd < 0.05
     return (f"friction at 1000 l/min ends {100 * err:+.2f} % off (σ {100 * sd:.2f} %); with σ₀ = 0.1 %: "
             f"{100 * tiny:+.1f} %", "contradicted" if ok else "confirmed",
@@ -259,3 +261,12 @@ def evaluate(metrics, allow_missing=False):
         rows.append({"section": c.section, "claim": c.text, "chapters": list(c.chapters), "number": number,
                      "verdict": verdict, "why": why})
     return rows
+
+
+@dataclass(frozen=True)
+class ClaimsChapter(Schema):
+    """Parameters of the claims ledger's page."""
+
+    KIND = "claims"
+
+    allow_missing: bool = param(False, "True only for smoke runs: a missing input becomes a row instead of an error")
