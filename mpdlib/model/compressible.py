@@ -14,18 +14,11 @@ through the bit (m^3/s at pit conditions). Input ``u = (q_in, q_out, q_fill)``.
 
 1. Pressure-dependent density (REFERENCE section 2; Kaasa et al. 2012)
 ----------------------------------------------------------------------
-``rho(p, z) = rho_a (1 + (p - p0)/beta - alpha (T(z) - T_s))``. The reference
-is the rig: ``rho_a`` is the density at ``p0`` and the surface temperature
-``T_s``, i.e. the mud weight measured in the pit (in :mod:`mpdlib.plant.wellsim` it
-is ``Mud.rho_ref``). ``beta`` is a known constant. Along a static column
-``dp/dz = g rho(p, z)`` is linear in ``p``; with ``T - T_s = tau_1 + s u`` on a
-piece ``u in [0, L]`` below its top (pressure ``p_1``) and ``k = g rho_a/beta``,
-``x = k L``, it integrates exactly to
-
-    p_2 = p_1 + (p_1 - p0)(e^x - 1) + g rho_a [(1 - alpha tau_1) L e1(x) - alpha s L^2 f1(x)]
-
-with ``e1(x) = (e^x - 1)/x`` and ``f1(x) = (e^x - 1 - x)/x^2`` (both -> 1, 1/2
-as ``x -> 0``). Two columns use it:
+``rho(p, z) = rho_a (1 + (p - p0)/beta - alpha (T(z) - T_s))``: ``rho_a`` is the
+density at the rig (``p0``, surface temperature ``T_s``), the mud weight measured
+in the pit (``Mud.rho_ref`` in :mod:`mpdlib.plant.wellsim`); ``beta`` is a known
+constant. A static column of such mud integrates exactly
+(:func:`mpdlib.model.column.static_column`). Two columns use it:
 
 * riser, from the mud surface (``p_top = p0 + rho_w g (h_r - h)`` under
   seawater, AGR; ``p0`` under air, ORS) down a height ``h`` to the pump:
@@ -33,9 +26,9 @@ as ``x -> 0``). Two columns use it:
 * well annulus, from the pump down ``d - h_r`` to the bit: the hydrostatic BHP
   (compressible eqs 3.4 / 3.7 without friction).
 
-As ``beta -> inf`` and ``alpha = 0``, ``x -> 0`` and ``p_2 = p_1 + g rho_a L``:
-eqs 3.3-3.7 are recovered. The first correction is ``(g rho_a L)^2 / (2 beta)``
-(14 Pa at beta = 1e15, so the tests use 1e18 to reach 1e-6 bar).
+As ``beta -> inf`` and ``alpha = 0`` eqs 3.3-3.7 are recovered. The first
+correction is ``(g rho_a L)^2 / (2 beta)`` (14 Pa at beta = 1e15, so the tests
+use 1e18 to reach 1e-6 bar).
 
 The effect is large at these depths. :meth:`CompressibleModel.effect_table` gives
 the following at the thesis's states, with ``rho_a`` read as the rig density
@@ -150,6 +143,7 @@ import math
 import numpy as np
 
 from mpdlib import units
+from mpdlib.model.column import static_column
 from mpdlib.model.friction import FrictionModel, Linear, scalar_or_array
 from mpdlib.params import check_system
 from mpdlib.validate import check_real
@@ -182,17 +176,6 @@ def default_tau(system, beta=DEFAULT_BETA):
     """Lag time constant ``tau = STRING_VOLUME * R_EFF[system] / beta`` (s); see module docstring, 2."""
     check_system(system)
     return STRING_VOLUME * R_EFF[system] / check_real("beta", beta, lo=0.0, lo_open=True, unit="Pa")
-
-
-def _e1_f1(x):
-    """``e1 = (e^x - 1)/x`` and ``f1 = (e^x - 1 - x)/x^2``, without cancellation near 0 (arrays too)."""
-    x = np.asarray(x, dtype=float)
-    small = np.abs(x) < 1e-2
-    e1s = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
-    f1s = 1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
-    xs = np.where(small, 1.0, x)                  # no 0/0 where the series is used
-    em = np.expm1(xs)
-    return np.where(small, e1s, em / xs), np.where(small, f1s, (em - xs) / (xs * xs))
 
 
 class CompressibleModel:
@@ -323,20 +306,9 @@ class CompressibleModel:
 
     # --- hydrostatics ---------------------------------------------------------
     def _column(self, p1, tau1, s, L, rho_a):
-        """Static column (module docstring, 1.): ``p_2`` and ``dp_2/d(p_1, tau_1, L, rho_a)``."""
+        """Static column of this model's mud: ``p_2`` and ``dp_2/d(p_1, tau_1, L, rho_a)``."""
         w = self.well
-        g, alpha = w.g, self.alpha
-        kl = g * rho_a / self.beta * L          # the x = k L of the module docstring
-        e1, f1 = _e1_f1(kl)
-        ekl = 1.0 + kl * e1                     # e^{kL}
-        q1 = p1 - w.p0
-        p2 = p1 + q1 * kl * e1 + g * rho_a * ((1.0 - alpha * tau1) * L * e1 - alpha * s * L * L * f1)
-        d_p1 = ekl
-        d_tau1 = -alpha * g * rho_a * L * e1
-        d_L = g * rho_a * (1.0 + (p2 - w.p0) / self.beta - alpha * (tau1 + s * L))   # g rho at the bottom
-        # d(kl)/d(rho_a) = kl/rho_a, d(x e1)/dx = e^x, d(x f1)/dx = e1 - f1
-        d_rho = q1 * kl * ekl / rho_a + g * (1.0 - alpha * tau1) * L * ekl - alpha * s * g * L * L * (e1 - f1)
-        return p2, d_p1, d_tau1, d_L, d_rho
+        return static_column(p1, tau1, s, L, rho_a, w.g, w.p0, self.beta, self.alpha)
 
     def _riser(self, x):
         """``p_out`` and its derivatives in ``h`` and ``rho_a``."""
