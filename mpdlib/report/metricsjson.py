@@ -1,0 +1,36 @@
+"""The chapters' ``<chapter_id>.metrics.json``: plain JSON of a chapter's parameters and metrics.
+
+Non-finite floats become ``null`` (JSON has no NaN), numpy scalars plain
+numbers, tuples lists, and dict keys strings.
+"""
+
+import json
+import math
+import os
+
+import numpy as np
+
+
+def clean(v):
+    """``v`` with every value JSON can hold: dicts (str keys), lists, finite floats or None, ints, str, bool."""
+    if isinstance(v, dict):
+        return {str(k): clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple, np.ndarray)):
+        return [clean(x) for x in v]
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        return float(v) if math.isfinite(v) else None
+    return v
+
+
+def write_metrics(out_dir, chapter_id, parameters, metrics):
+    """Write ``{"chapter", "parameters", "metrics"}`` to ``<out_dir>/<chapter_id>.metrics.json``; return the path."""
+    os.makedirs(out_dir, exist_ok=True)
+    path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
+    with open(path, "w") as fh:
+        json.dump(clean({"chapter": chapter_id, "parameters": parameters, "metrics": metrics}), fh, indent=2,
+                  sort_keys=True)
+    return path
