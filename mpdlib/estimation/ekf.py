@@ -83,10 +83,14 @@ class ScaledFilter:
         (all NaN after a step without measurements).
         """
         y, S = np.full(2, np.nan), np.full((2, 2), np.nan)
-        idx = [SLOTS.index(k) for k in self.last_kinds]
-        if idx:
-            y[idx] = np.ravel(self.y)
-            S[np.ix_(idx, idx)] = self.S
+        kinds = self.last_kinds
+        if kinds:
+            yv, Sv = np.ravel(self.y), self.S
+            for a, ka in enumerate(kinds):
+                i = SLOTS.index(ka)
+                y[i] = yv[a]
+                for b, kb in enumerate(kinds):
+                    S[i, SLOTS.index(kb)] = Sv[a, b]
         return y, S
 
     def trace(self):

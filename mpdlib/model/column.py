@@ -14,15 +14,28 @@ with ``e1(x) = (e^x - 1)/x`` and ``f1(x) = (e^x - 1 - x)/x^2`` (both -> 1, 1/2 a
 ``p_2 = p_1 + g rho_a L``: the incompressible column of eqs 3.3-3.7.
 """
 
+import math
+
 import numpy as np
+
+
+def _series(x):
+    """Taylor series of ``e1`` and ``f1`` for ``|x| < 1e-2`` (floats or arrays)."""
+    return (1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720)))),
+            1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040)))))
 
 
 def e1_f1(x):
     """``e1 = (e^x - 1)/x`` and ``f1 = (e^x - 1 - x)/x^2``, without cancellation near 0 (arrays too)."""
+    if np.ndim(x) == 0:   # one column: plain floats (the filter's case, called every step)
+        x = float(x)
+        if abs(x) < 1e-2:
+            return _series(x)
+        em = math.expm1(x)
+        return em / x, (em - x) / (x * x)
     x = np.asarray(x, dtype=float)
     small = np.abs(x) < 1e-2
-    e1s = 1.0 + x * (1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x / 720))))
-    f1s = 1 / 2 + x * (1 / 6 + x * (1 / 24 + x * (1 / 120 + x * (1 / 720 + x / 5040))))
+    e1s, f1s = _series(x)
     xs = np.where(small, 1.0, x)                  # no 0/0 where the series is used
     em = np.expm1(xs)
     return np.where(small, e1s, em / xs), np.where(small, f1s, (em - xs) / (xs * xs))

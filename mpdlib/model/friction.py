@@ -62,7 +62,10 @@ class FrictionModel:
     def value(self, q, theta):
         """Friction pressure ``F(q; theta) = phi(q) . theta`` in Pa."""
         theta = np.asarray(theta, dtype=float)
-        return scalar_or_array(np.einsum("...i,...i->...", self.basis(q), theta))
+        phi = self.basis(q)
+        if phi.ndim == 1 and theta.ndim == 1:   # one flow, one parameter vector: the common case, fast
+            return float(phi @ theta)
+        return scalar_or_array(np.einsum("...i,...i->...", phi, theta))
 
     def grad(self, q, theta=None):
         """Derivative ``dF/dtheta = phi(q)``, shape ``q.shape + (n,)``; independent of ``theta``."""

@@ -53,7 +53,7 @@ class SimplifiedModel:
 
     def dhdt(self, q_in, q_out, q_fill=0.0):
         """Level rate, eq. 3.2 (AGR) / 3.5 (ORS); AGR has no fill pump."""
-        if self.system == "agr" and np.any(np.asarray(q_fill) != 0.0):
+        if self.system == "agr" and (q_fill != 0.0 if isinstance(q_fill, float) else np.any(np.asarray(q_fill) != 0.0)):
             raise ValueError(f"q_fill = {q_fill!r}: the AGR system has no fill pump; allowed value 0")
         return (q_in + q_fill - q_out) / self.well.A
 
