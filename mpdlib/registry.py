@@ -8,6 +8,7 @@ parameter           names -> component
 ``estimator_kind``  :data:`ESTIMATORS`: the filter class (the switched bank is built
                     from filters of the ``"ekf"`` class)
 ``plant``           :data:`PLANTS`: the truth the study runs against
+a sweep's study     :data:`STUDIES`: the preset a parameter sweep runs
 ==================  ============================================================
 
 Components are imported only when they are built, so a chapter that runs the
@@ -48,11 +49,23 @@ PLANTS = {
 """Plants by name: the design model as the truth (chapter 6), or the high-fidelity well (chapter 7)."""
 
 
+STUDIES = {
+    "estimation": ("mpdlib.studies.estimation:run_study", "mpdlib.studies.estimation:StudyConfig"),
+    "control": ("mpdlib.studies.control:run_control", "mpdlib.studies.control:ControlConfig"),
+}
+"""The study presets a sweep (:mod:`mpdlib.studies.sweep`) knows by name: ``(run function, schema)``."""
+
+
+def load(path):
+    """The object ``"module:attr"`` names (imported on first use)."""
+    module, _, attr = path.partition(":")
+    return getattr(importlib.import_module(module), attr)
+
+
 def resolve(table, kind, name):
     """The class registered under ``name`` in ``table`` (a :class:`ValueError` names the choices)."""
     check_choice(kind, name, tuple(table))
-    module, _, attr = table[name].partition(":")
-    return getattr(importlib.import_module(module), attr)
+    return load(table[name])
 
 
 def make_friction(name, breakpoints=None):

@@ -30,7 +30,7 @@ from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
 from mpdlib.studies.estimation import StudyConfig, run_study
 
-from conftest import FRICTIONS, friction_by_name
+from conftest import friction_by_name
 
 SIG_POUT, SIG_BHP = 0.05e5, 0.2e5
 TOL = 1e-9

@@ -143,7 +143,6 @@ AW_KP, AW_TI = AW_T / (K_PL * AW_TAU), AW_T          # 2.5, 50 s
 
 def _aw_run(aw, r_of_t, n, **kw):
     ctrl = PIController(Kp=AW_KP, Ti=AW_TI, Ts=1.0, u_min=0.0, u_max=1.0, anti_windup=aw, **kw)
-    sat = []
     res = run_first_order(ctrl, n, r_of_t, T=AW_T)
     return ctrl, res
 

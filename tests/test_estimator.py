@@ -7,7 +7,6 @@ numpy on the physical state, with the model re-typed from the thesis.
 import numpy as np
 import pytest
 
-from mpdlib import units
 from mpdlib.estimation.ekf import AugmentedEKF
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams

@@ -218,7 +218,7 @@ def test_thesis_point_tiny_prior_and_the_claim():
 def test_figures_draw(small):
     import matplotlib.pyplot as plt
 
-    D, nominal, sine = small["D"], *small["D"]
+    nominal, sine = small["D"]
     marks = {nominal: {"continuous": 0.1, "delayed": 0.2}, sine: {"continuous": 0.1, "delayed": 0.2}}
     figs = [identpage.bound_vs_ekf(small["mc"], 1.0, 0.1, 2),
             identpage.excitation_map(small["emap"], 50.0, 300.0, 0.1),
@@ -233,7 +233,8 @@ def test_figures_draw(small):
 
 def test_metrics_file(tmp_path):
     M = {"a": np.float64(1.5), "nan": math.nan, "flag": np.bool_(True), "n": np.int64(3), (1, 2): [np.float64(2.0)]}
-    path = identpage.write_metrics(tmp_path, "x", {"p": 1}, M)
+    from mpdlib.report.metricsjson import write_metrics
+    path = write_metrics(tmp_path, "x", {"p": 1}, M)
     doc = json.loads(open(path).read())
     assert doc == {"chapter": "x", "parameters": {"p": 1},
                    "metrics": {"a": 1.5, "nan": None, "flag": True, "n": 3, "(1, 2)": [2.0]}}

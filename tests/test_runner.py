@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.analysis.metrics import estimation_metrics, maxabs, rmse, settle_time, steady_mask
+from mpdlib.analysis.metrics import maxabs, rmse, settle_time, steady_mask
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig, run_study, save_result
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry

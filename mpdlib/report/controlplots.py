@@ -26,10 +26,16 @@ def bhp_tracking(runs, labels):
         ax.plot(t["t_s"], t["bhp_true_bar"], "k", lw=1.4, label="truth")
         if r.params["feedback"] == "estimated":
             ax.plot(t["t_s"], t["bhp_est_bar"], color="tab:red", lw=1, label="estimate (used)")
-        ax.set_title(labels[k], fontsize=9)
-        ax.set_ylabel("BHP [bar]")
+    return _finish(fig, axes, [labels[k] for k in runs], "BHP [bar]", ncol=5)
+
+
+def _finish(fig, axes, titles, ylabel, ncol):
+    """One panel per run: titles, axis labels, grid, and the legend of the first panel."""
+    for ax, title in zip(axes, titles):
+        ax.set_title(title, fontsize=9)
+        ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=5)
+    axes[0].legend(fontsize=7, ncol=ncol)
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
     return fig
@@ -48,13 +54,7 @@ def pump_flows(runs, labels):
             ax.plot(t["t_s"], t["q_fill_lpm"], label="q_f (fill)")
         for q in (0.0, q_max):
             ax.axhline(q, color="k", ls=":", lw=0.8)
-        ax.set_title(labels[k], fontsize=9)
-        ax.set_ylabel("flow [l/min]")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7, ncol=4)
-    axes[-1].set_xlabel("time [s]")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes, [labels[k] for k in runs], "flow [l/min]", ncol=4)
 
 
 def controller_terms(result):

@@ -6,9 +6,6 @@ friction at 1000 l/min; flows in l/min, pressures in bar, times in s). Each
 returns its :class:`matplotlib.figure.Figure`.
 """
 
-import json
-import math
-import os
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -70,14 +67,20 @@ def amplitude_line(line, thesis_rel, target_rel):
         for kind, st in zip(EXCITATIONS, ("C0", "C2")):
             ax.loglog(fine[1:], line["rel"][key, kind][1:], st, lw=1.5, label=f"{kind}, period {line['period_s']:g} s")
         ax.loglog(fine[1:], line["line_fit"][key], "k:", lw=1, label="straight-line fit estimate (sine)")
-        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
         ax.axhline(thesis_rel[key], color="C3", lw=1.2, label="thesis's nominal profile")
         ax.axhline(line["no_excitation_rel"][key], color="C1", ls="--", lw=1, label="q_in constant (priors only)")
-        ax.set_title(TEL_LABEL[key])
-        ax.set_xlabel("amplitude of q_in [l/min]")
+    return _pair(fig, axes, list(TEL_LABEL.values()), "amplitude of q_in [l/min]", target_rel, 7)
+
+
+def _pair(fig, axes, titles, xlabel, target_rel, legend_size):
+    """Two log-log panels of the relative bound: the target line, titles, labels, grid, the legend on the first."""
+    for ax, title in zip(axes, titles):
+        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
+        ax.set_title(title)
+        ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel(REL_LABEL)
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=legend_size)
     fig.tight_layout()
     return fig
 
@@ -95,14 +98,7 @@ def noise(sweep, sigma_bhp_bar, marks, target_rel):
                 ax.loglog(s_bhp, sweep["rel"][dname, key, sp], color=col, ls=ls, lw=1.3,
                           label=f"σ_pout {sp:g} bar, {TEL_LABEL[key]}")
             ax.plot(sigma_bhp_bar, marks[dname][key], "ko", ms=6, mfc="none")
-        ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
-        ax.set_title(dname)
-        ax.set_xlabel("σ of BHP [bar]")
-        ax.grid(alpha=0.3, which="both")
-    axes[0].set_ylabel(REL_LABEL)
-    axes[0].legend(fontsize=6)
-    fig.tight_layout()
-    return fig
+    return _pair(fig, axes, list(marks), "σ of BHP [bar]", target_rel, 6)
 
 
 def telemetry(sweep, realtime, marks, target_rel):
@@ -163,28 +159,3 @@ def glue(**values):
 
     for name, v in values.items():
         _glue(name, v.item() if isinstance(v, np.generic) else v, display=False)
-
-
-def jsonable(v):
-    """``v`` with numpy types as Python ones, tuples and arrays as lists, dict keys as strings, NaN/inf as None."""
-    if isinstance(v, dict):
-        return {str(k): jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [jsonable(x) for x in v]
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        return float(v) if math.isfinite(v) else None
-    return v
-
-
-def write_metrics(out_dir, chapter_id, params, metrics):
-    """Write ``<out_dir>/<chapter_id>.metrics.json`` (sorted keys, :func:`jsonable`); returns the path."""
-    os.makedirs(out_dir, exist_ok=True)
-    path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
-    with open(path, "w") as fh:
-        json.dump(jsonable({"chapter": chapter_id, "parameters": params, "metrics": metrics}), fh, indent=2,
-                  sort_keys=True)
-    return path

@@ -12,7 +12,6 @@ metrics of :func:`mpdlib.analysis.metrics.estimation_metrics`.
 """
 
 import json
-import math
 import os
 from dataclasses import dataclass
 
@@ -179,23 +178,12 @@ def run_study(*, cache=None, **params):
     return StudyResult(tab, metrics, cfg.asdict())
 
 
-def _jsonable(v):
-    if isinstance(v, (np.floating, float)):
-        return None if not math.isfinite(float(v)) else float(v)
-    if isinstance(v, (np.integer,)):
-        return int(v)
-    if isinstance(v, dict):
-        return {k: _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple, np.ndarray)):
-        return [_jsonable(x) for x in v]
-    return v
-
-
 def save_result(result, out_dir, chapter_id, extra_metrics=None):
     """Write ``<chapter_id>.results.csv`` and ``<chapter_id>.metrics.json`` into ``out_dir``.
 
     Returns the two paths. ``extra_metrics`` (a dict) is merged into the JSON.
     """
+    from mpdlib.report.metricsjson import clean
     os.makedirs(out_dir, exist_ok=True)
     csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
     json_path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
@@ -206,5 +194,5 @@ def save_result(result, out_dir, chapter_id, extra_metrics=None):
     if extra_metrics:
         doc["metrics"] = {**doc["metrics"], **extra_metrics}
     with open(json_path, "w") as f:
-        json.dump(_jsonable(doc), f, indent=2, sort_keys=True)
+        json.dump(clean(doc), f, indent=2, sort_keys=True)
     return csv_path, json_path

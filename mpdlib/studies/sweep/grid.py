@@ -18,7 +18,6 @@ parameter raise :class:`ValueError`.
 from __future__ import annotations
 
 import hashlib
-import importlib
 import itertools
 import json
 import math
@@ -27,6 +26,7 @@ from numbers import Integral, Real
 
 import numpy as np
 
+from mpdlib import registry as _registry
 from mpdlib.validate import check_choice, check_int
 
 
@@ -48,17 +48,8 @@ class Study:
     config: object = None
 
 
-def _lazy(module, attr):
-    def get():
-        return getattr(importlib.import_module(module), attr)
-    return get
-
-
-# name -> (run, config) loaders, imported on first use
-_BUILTIN = {
-    "estimation": (_lazy("mpdlib.studies.estimation", "run_study"), _lazy("mpdlib.studies.estimation", "StudyConfig")),
-    "control": (_lazy("mpdlib.studies.control", "run_control"), _lazy("mpdlib.studies.control", "ControlConfig")),
-}
+# name -> (run, schema) of the built-in studies: mpdlib.registry.STUDIES, imported on first use
+_BUILTIN = _registry.STUDIES
 _REGISTERED = {}
 
 #: The study names :func:`run_sweep` knows (more with :func:`register_study`).
@@ -83,9 +74,8 @@ def get_study(study):
     if study in _REGISTERED:
         return _REGISTERED[study]
     check_choice("study", study, STUDIES)
-    run, cfg = _BUILTIN[study]
-    cfg = cfg()
-    return Study(study, run(), getattr(cfg, "from_params", cfg))
+    run, cfg = (_registry.load(path) for path in _BUILTIN[study])
+    return Study(study, run, getattr(cfg, "from_params", cfg))
 
 
 # --------------------------------------------------------------------------- runs
