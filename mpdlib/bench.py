@@ -58,9 +58,8 @@ def _synthetic_batch(n_runs, n_steps, interval, seed=0):
     tr, est = RECONSTRUCTED_TRUTH["agr"], THESIS_INITIAL_ESTIMATE["agr"]
     dh = np.vstack([np.zeros((1, n_runs)), (u[1:, :, 0] - u[1:, :, 1]) / well.A])
     h = tr.h + np.cumsum(dh, axis=0)
-    w = well
-    p_out = w.rho_w * w.g * (w.h_r - h) + tr.rho_a * w.g * h + w.p0
-    bhp = w.rho_w * w.g * (w.h_r - h) + w.p0 + tr.rho_a * w.g * (w.d + h - w.h_r) + tr.F_a * u[..., 0]
+    x = np.stack([h, np.full_like(h, tr.rho_a), np.full_like(h, tr.F_a)], axis=-1)   # (N, R, 3)
+    p_out, bhp = model.p_out(x), model.bhp(x, u[..., 0])
     z_pout = p_out + rng.normal(0.0, 0.05e5, p_out.shape)
     z_pout[rng.random(p_out.shape) < 0.02] = np.nan
     z_bhp = np.full_like(bhp, np.nan)

@@ -26,8 +26,8 @@ from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import THESIS_INITIAL_ESTIMATE, WellParams
 from mpdlib.plant.wellsim import WellSimulator
 from mpdlib.plant.wellsim.config import check_system
-from mpdlib.validate import check_real
 from mpdlib.studies.schema import Schema, param
+from mpdlib.validate import check_real
 
 CURVE_KEYS = ("q", "bhp_hifi", "bhp_pit", "bhp_fit", "pout_hifi", "pout_pit", "pout_fit", "comp", "temp", "fric_hifi")
 """Columns of a :func:`pressure_drop_curves` result: flow (l/min); BHP and p_out of the
@@ -208,13 +208,9 @@ def simplified_profile(system, rho_a, F_a, h, q_lpm, well=None):
     on 400 depths plus the mud surface and the pump depth.
     """
     well = WellParams() if well is None else well
-    zs = well.h_r - h
-    z = np.unique(np.r_[np.linspace(0, well.d, 400), zs, well.h_r])  # kinks on the grid
-    g = well.g
-    top = well.rho_w * g * np.minimum(z, zs) if system == "agr" else 0 * z
-    p_s = well.p0 + top + rho_a * g * np.clip(z - zs, 0, None)
-    fric = F_a * units.lpm_to_m3s(q_lpm) * np.clip((z - well.h_r) / (well.d - well.h_r), 0, 1)
-    return z, p_s + fric
+    z = np.unique(np.r_[np.linspace(0, well.d, 400), well.h_r - h, well.h_r])  # kinks on the grid
+    model = SimplifiedModel(system, well, Linear())
+    return z, model.profile(np.array([h, rho_a, F_a]), units.lpm_to_m3s(q_lpm), z)
 
 
 def profile_comparison(system, cv, q_lpm, n_cells=100, well=None):

@@ -110,6 +110,21 @@ class SimplifiedModel:
         """Bottom-hole pressure, eq. 3.4 (AGR) / 3.7 (ORS), Pa."""
         return self.hydrostatic_bhp(x) + self.friction.value(q_in, x[..., 2:])
 
+    def profile(self, x, q_in, z):
+        """Pressure at depths ``z`` below the rig (m), Pa: the static columns of eqs 3.3/3.4 (3.6/3.7).
+
+        Above the mud surface (depth ``h_r - h``) the seawater (AGR) or the air
+        (ORS, at ``p0``), then the mud of density ``rho_a``; the friction ``F(q_in)``
+        is spread evenly over the well annulus, from the pump (zero) to the bit. Its
+        value at ``z = h_r`` is ``p_out`` and at ``z = d`` the BHP, to rounding.
+        """
+        w = self.well
+        z = np.asarray(z, dtype=float)
+        zs = w.h_r - x[..., 0]
+        top = self._rho_w * w.g * np.minimum(z, zs)
+        mud = x[..., 1] * w.g * np.clip(z - zs, 0, None)
+        return w.p0 + top + mud + self.friction.value(q_in, x[..., 2:]) * np.clip((z - w.h_r) / (w.d - w.h_r), 0, 1)
+
     def H_pout(self, x):
         """Row ``d p_out / dx``: ``[(rho_a - rho_w) g, g h, 0 ...]`` (sections 5.1/5.2)."""
         w = self.well

@@ -12,6 +12,9 @@ isothermal limit the simulator must give the thesis's static equations 3.3/3.4
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from mpdlib.model.friction import Linear
+from mpdlib.model.simplified import SimplifiedModel
+from mpdlib.params import WellParams
 from mpdlib.plant.wellsim import WellSimulator, get_mud
 from mpdlib.plant.wellsim.config import check_system
 from mpdlib.units import pa_to_bar
@@ -117,8 +120,8 @@ def incompressible_limit(system, n_cells=100, rho_a=1850.0, h=2100.0, mud=None, 
         ``p_out_thesis``, ``p_out``, ``bhp_thesis``, ``bhp`` (Pa), ``max_err`` (Pa), the inputs
         ``rho_a`` and ``h``, and
         ``metrics``: ``incompressible_vs_thesis_eqs_err_<system>_bar``. The thesis's
-        equations are, with ``p_top = rho_w g (h_r - h)`` for AGR and 0 for ORS,
-        ``p_out = p_top + rho_a g h + p0`` and ``BHP = p_top + p0 + rho_a g (d + h - h_r)``.
+        equations are :class:`~mpdlib.model.simplified.SimplifiedModel`'s, with the
+        well's geometry and constants.
     """
     system = check_system(system)
     n_cells = check_int("n_cells", n_cells, lo=4)
@@ -128,10 +131,10 @@ def incompressible_limit(system, n_cells=100, rho_a=1850.0, h=2100.0, mud=None, 
                         n_cells=n_cells, h0=h)
     o = sim.outputs()
     c, geo = sim.config, sim.config.geometry
-    g, rw, p0, hr, d = c.g, c.rho_w, c.p0, geo.pump_depth, geo.total_depth
-    top = rw * g * (hr - h) if system == "agr" else 0.0
-    p_out_th = top + rho_a * g * h + p0
-    bhp_th = top + p0 + rho_a * g * (d + h - hr)
+    thesis = SimplifiedModel(system, WellParams(g=c.g, rho_w=c.rho_w, h_r=geo.pump_depth, d=geo.total_depth,
+                                                p0=c.p0), Linear())
+    x = np.array([h, rho_a, 0.0])
+    p_out_th, bhp_th = thesis.p_out(x), thesis.bhp(x, 0.0)
     err = max(abs(o["p_out"] - p_out_th), abs(o["bhp"] - bhp_th))
     return {"p_out_thesis": p_out_th, "p_out": float(o["p_out"]), "bhp_thesis": bhp_th, "bhp": float(o["bhp"]),
             "max_err": float(err), "rho_a": rho_a, "h": h,
