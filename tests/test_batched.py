@@ -183,7 +183,7 @@ def _delayed_case(system, friction, mode, n, interval=30, delay=30, ulp_referenc
                 arr = [(s, zb[s, r])] if s >= 0 and np.isfinite(zb[s, r]) else []
                 f.step(tuple(us[k, r]), z, arr)
                 g.step(tuple(us[k, r]), z, arr)
-                dx, dP = worst(g.ekf.x_phys, g.ekf.P_phys, f.ekf.x_phys, f.ekf.P_phys)
+                dx, dP = worst(g.filter.x_phys, g.filter.P_phys, f.filter.x_phys, f.filter.P_phys)
                 ex, eP = max(ex, dx), max(eP, dP)
         return ex, eP
     bfus = DelayedFusion(BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP), horizon, mode)
@@ -195,7 +195,7 @@ def _delayed_case(system, friction, mode, n, interval=30, delay=30, ulp_referenc
         for r, f in enumerate(fus):
             z = zp[k, r] if np.isfinite(zp[k, r]) else None
             f.step(tuple(us[k, r]), z, [(s, zb[s, r])] if s >= 0 and np.isfinite(zb[s, r]) else [])
-            dx, dP = worst(bfus.ekf.x_phys[r], bfus.ekf.P_phys[r], f.ekf.x_phys, f.ekf.P_phys)
+            dx, dP = worst(bfus.filter.x_phys[r], bfus.filter.P_phys[r], f.filter.x_phys, f.filter.P_phys)
             ex, eP = max(ex, dx), max(eP, dP)
     assert list(np.broadcast_to(bfus.rollbacks, (R_RUNS,))) == [f.rollbacks for f in fus]
     if mode == "rollback":
@@ -221,8 +221,8 @@ def test_a_rollback_leaves_runs_without_a_late_sample_bitwise_unchanged():
         arrivals = [(s, zb_gated[s])] if s >= 0 and np.isfinite(zb_gated[s]).any() else []
         f.step(us[k], zp[k], arrivals)
         g.step(us[k], zp[k])
-        np.testing.assert_array_equal(f.ekf.P[0], g.ekf.P[0])
-        np.testing.assert_array_equal(f.ekf.x[0], g.ekf.x[0])
+        np.testing.assert_array_equal(f.filter.P[0], g.filter.P[0])
+        np.testing.assert_array_equal(f.filter.x[0], g.filter.x[0])
     assert f.rollbacks[0] == 0 and 0 < f.rollbacks[1:].min() < 6 and g.rollbacks == 0
 
 

@@ -53,7 +53,7 @@ def run(system, us, pouts, arrivals, mode="rollback", horizon=60):
     out = []
     for k, (u, zp) in enumerate(zip(us, pouts)):
         fus.step(u, zp, arrivals.get(k, []))
-        out.append((fus.ekf.x_phys.copy(), fus.ekf.P_phys.copy()))
+        out.append((fus.filter.x_phys.copy(), fus.filter.P_phys.copy()))
     return out, fus
 
 

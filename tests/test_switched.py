@@ -50,9 +50,9 @@ def test_bank_in_one_band_equals_a_single_filter():
     for k, (u, zp) in enumerate(zip(us, pouts)):
         single.step(u, zp, arr.get(k, []))
         b.step(u, zp, arr.get(k, []))
-    assert b.ekf.switches == 0
-    np.testing.assert_allclose(b.ekf.x_phys, single.ekf.x_phys, rtol=1e-12)
-    np.testing.assert_allclose(b.ekf.P_phys, single.ekf.P_phys, rtol=1e-10, atol=1e-12)
+    assert b.filter.switches == 0
+    np.testing.assert_allclose(b.filter.x_phys, single.filter.x_phys, rtol=1e-12)
+    np.testing.assert_allclose(b.filter.P_phys, single.filter.P_phys, rtol=1e-10, atol=1e-12)
 
 
 def test_rollback_across_switches_equals_on_time_bank():
@@ -67,10 +67,10 @@ def test_rollback_across_switches_equals_on_time_bank():
     for k, (u, zp) in enumerate(zip(us, pouts)):
         a.step(u, zp, arr_late.get(k, []))
         c.step(u, zp, arr_c.get(k, []))
-    assert a.ekf.switches > 0
-    assert rel_err_vec(a.ekf.x_phys, c.ekf.x_phys, np.abs(c.ekf.x_phys)) < 1e-10
-    assert rel_err_cov(a.ekf.P_phys, c.ekf.P_phys) < 1e-10
-    for fa, fc in zip(a.ekf.filters, c.ekf.filters):
+    assert a.filter.switches > 0
+    assert rel_err_vec(a.filter.x_phys, c.filter.x_phys, np.abs(c.filter.x_phys)) < 1e-10
+    assert rel_err_cov(a.filter.P_phys, c.filter.P_phys) < 1e-10
+    for fa, fc in zip(a.filter.filters, c.filter.filters):
         np.testing.assert_allclose(fa.x, fc.x, rtol=1e-10)
 
 

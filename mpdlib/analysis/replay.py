@@ -120,6 +120,6 @@ def replay(result, n_timed=600, repeats=3, full=True):
     x, P = [], []
     for s in steps:
         fus.step(*s)
-        x.append(np.array(fus.ekf.x_phys))
-        P.append(np.array(fus.ekf.P_phys))
+        x.append(np.array(fus.filter.x_phys))
+        P.append(np.array(fus.filter.P_phys))
     return Replay(float(best), np.array(x), np.array(P))

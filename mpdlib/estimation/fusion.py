@@ -91,8 +91,8 @@ class DelayedFusion:
 
     Parameters
     ----------
-    ekf : filter
-        Anything with ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
+    filt : filter
+        The filter it drives (:attr:`filter`): anything with ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
         ``restore(snap)`` (module docstring).
     horizon_steps : int
         How many past steps are kept; samples older than this are refused
@@ -109,8 +109,8 @@ class DelayedFusion:
         per run.
     """
 
-    def __init__(self, ekf, horizon_steps, mode="rollback", on_update=None):
-        self.ekf = ekf
+    def __init__(self, filt, horizon_steps, mode="rollback", on_update=None):
+        self.filter = filt
         self.mode = check_choice("fusion", mode, FUSION_MODES)
         self.horizon = check_int("horizon_steps", horizon_steps, lo=0)
         self.on_update = on_update
@@ -133,13 +133,13 @@ class DelayedFusion:
             BHP samples that arrive at this step: stamp step, value(s) in Pa and,
             for a batch, the runs that have the sample (``None``: all).
         """
-        ekf = self.ekf
+        filt = self.filter
         k = self.k + 1
         bhp = [(check_stamp(b[0], k, self.horizon, self.mode),) + tuple(b[1:]) for b in bhp]
         if self.k >= 0:
-            ekf.predict(u)
+            filt.predict(u)
         self.k = k
-        rec = _Step(ekf.snapshot(), u)
+        rec = _Step(filt.snapshot(), u)
         self.hist.append(rec)
         q = _q_in(u)
         if z_pout is not None:
@@ -156,12 +156,12 @@ class DelayedFusion:
             self._rollback(late)
 
     def _update(self, k, meas):
-        self.ekf.update_many(meas)
+        self.filter.update_many(meas)
         if self.on_update is not None:
-            self.on_update(k, self.ekf)
+            self.on_update(k, self.filter)
 
     def _rollback(self, late):
-        ekf = self.ekf
+        filt = self.filter
         n = len(self.hist)
         oldest = max(a for a, _ in late)
         involved = False
@@ -171,12 +171,12 @@ class DelayedFusion:
             involved = involved | _runs_with(zm)
         first = n - 1 - oldest
         rec = self.hist[first]
-        ekf.restore(rec.prior)
+        filt.restore(rec.prior)
         self._update(self.k - oldest, rec.meas)
         for j in range(first + 1, n):
-            ekf.predict(self.hist[j].u)
+            filt.predict(self.hist[j].u)
             rec = self.hist[j]
-            rec.prior = ekf.snapshot()
+            rec.prior = filt.snapshot()
             self._update(self.k - (n - 1 - j), rec.meas)
         self.rollbacks = self.rollbacks + np.asarray(involved, dtype=int) if np.ndim(involved) else \
             self.rollbacks + int(involved)

@@ -17,9 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mpdlib.analysis.metrics import estimation_metrics
 from mpdlib.estimation.fusion import FUSION_MODES
-from mpdlib.params import SYSTEMS
+from mpdlib.params import SYSTEMS, WellParams
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, FRICTION_MODELS, PLANTS
+from mpdlib.sensors.telemetry import SensorConfig, Telemetry
+from mpdlib.studies import build
+from mpdlib.studies.columns import estimation_table
+from mpdlib.studies.loop import Recorder, simulate
 from mpdlib.studies.profiles import PROFILE_NAMES
 from mpdlib.studies.schema import Schema, param
 
@@ -106,8 +111,6 @@ class StudyConfig(Schema):
 
     def check(self):
         """Rules between parameters."""
-        from mpdlib.params import WellParams
-        from mpdlib.sensors.telemetry import SensorConfig, Telemetry
         if self.design_model == "compressible" and self.estimator_kind == "switched":
             raise ValueError("design_model = 'compressible' is not combined with estimator_kind = 'switched'; "
                              "allowed: estimator_kind = 'ekf' or 'ukf'")
@@ -134,8 +137,7 @@ class StudyConfig(Schema):
             if v is not None and not 0.0 < v < h_r:
                 raise ValueError(f"{name} = {v:g} m is out of range; allowed range (0, {h_r:g}) m "
                                  f"(mud level above the pump, inside (0, h_r))")
-        from mpdlib.studies.build import friction_model
-        friction_model(self)
+        build.friction_model(self)
         # interval and delay must be whole multiples of the grid step
         Telemetry(SensorConfig(bhp_interval_s=self.bhp_interval_s, bhp_delay_s=self.bhp_delay_s,
                                pout_interval_s=self.dt_s), self.dt_s, None)
@@ -158,13 +160,8 @@ def run_study(*, cache=None, **params):
     (:mod:`mpdlib.plant.cache`); the design plant, whose flow noise depends on the
     seed, is never cached.
     """
-    from mpdlib.analysis.metrics import estimation_metrics
-    from mpdlib.studies.build import build_study
-    from mpdlib.studies.columns import estimation_table
-    from mpdlib.studies.loop import Recorder, simulate
-
     cfg = StudyConfig.from_params(**params)
-    s = build_study(cfg, cache=cache)
+    s = build.build_study(cfg, cache=cache)
     rec = simulate(s.plant, s.sensors, s.fusion, s.controller, s.n_steps, cfg.dt_s, Recorder())
     tab = estimation_table(rec, s.model, s.simple, cfg.dt_s)
     summary = s.filter.summary()

@@ -124,7 +124,7 @@ def simulate(plant, sensors, fusion, controller, n_steps, dt, recorder=None):
     """
     n_steps = check_int("n_steps", n_steps, lo=1)
     dt = check_positive("dt", dt, "s")
-    for name, part_dt in (("sensors", getattr(sensors, "dt", dt)), ("estimator", getattr(fusion.ekf, "dt", dt))):
+    for name, part_dt in (("sensors", getattr(sensors, "dt", dt)), ("estimator", getattr(fusion.filter, "dt", dt))):
         if abs(part_dt - dt) > 1e-12 * dt:
             raise ValueError(f"the {name} step is {part_dt:g} s but the loop steps dt = {dt:g} s; "
                              f"every part must honour the loop's dt")
@@ -136,7 +136,7 @@ def simulate(plant, sensors, fusion, controller, n_steps, dt, recorder=None):
         u = (out["q_in"], out["q_out"], out["q_fill"])
         z_pout, arrivals = sensors.sample(k, out["p_out"], out["bhp"], u[0])
         fusion.step(u, z_pout, arrivals)
-        cmd = controller.command(k, out, fusion.ekf)
+        cmd = controller.command(k, out, fusion.filter)
         if recorder is not None:
-            recorder.record(k, out, z_pout, arrivals, fusion.ekf)
+            recorder.record(k, out, z_pout, arrivals, fusion.filter)
     return recorder
