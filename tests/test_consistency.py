@@ -123,7 +123,8 @@ def test_per_run_rmse_and_spread_by_hand():
 # --------------------------------------------------------------------------- the chapter
 def test_chapter_schema_and_tunings():
     cfg = mcc.MCChapter.from_params(n_seeds=3, first_seed=5)
-    assert cfg.seeds == [5, 6, 7] and cfg.base() == {"system": "agr", "t_end_s": 3000.0}
+    assert cfg.seeds == [5, 6, 7]
+    assert cfg.base() == {"system": "agr", "well": "thesis", "well_overrides": {}, "t_end_s": 3000.0}
     with pytest.raises(ValueError, match="t_end_s"):
         mcc.MCChapter.from_params(t_end_s=200.0)       # shorter than the 300 s warm-up
     matched = mcc.tunings("agr")["matched to the plant"]

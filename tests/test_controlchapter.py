@@ -49,7 +49,8 @@ def fake_run(kw, i):
     table = {"t_s": t, "ref_bar": 1660.0 + 0 * t, "bhp_true_bar": 1660.0 + 0.1 * t, "bhp_est_bar": 1660.0 + 0.2 * t,
              "q_in_lpm": 500.0 + 0 * t, "q_out_lpm": 500.0 - t, "q_fill_lpm": 0 * t, "ctrl_saturated": 0 * t,
              "u_p_lpm": t, "u_i_lpm": -t, "u_ff_lpm": 0 * t}
-    return Fake(table, fake_metrics(i, cfg.scenario == "connection"), cfg.asdict())
+    params = {**cfg.asdict(), "q_max_lpm": 2000.0}     # as run_control reports it: resolved from the well
+    return Fake(table, fake_metrics(i, cfg.scenario == "connection"), params)
 
 
 def fake_runs(cfg):
@@ -71,7 +72,7 @@ def test_the_notebooks_parameters_cell_is_the_schemas(schema, notebook):
 
 def test_the_chapter_keeps_its_parameters_names_and_defaults():
     assert ControlChapter.defaults() == dict(
-        system="agr", scenario="tracking", step_every_measured_s=1000.0, step_every_estimated_s=1000.0,
+        system="agr", well="thesis", well_overrides={}, scenario="tracking", step_every_measured_s=1000.0, step_every_estimated_s=1000.0,
         q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False, tau_c_s=300.0,
         t_end_s=None, seed=1, wellsim_cells=100)
 
@@ -113,7 +114,7 @@ def test_every_run_of_the_plan_is_a_valid_study_with_the_chapters_common_paramet
      r"step_every_measured_s = 500 is ignored with scenario = 'connection'"),
     (dict(feedforward_compare=True), r"feedforward_compare = True is ignored with scenario = 'tracking'"),
     (dict(scenario="connection", bhp_min_flow_lpm=0.0), r"bhp_min_flow_lpm = 0 l/min is out of range"),
-    (dict(q_in_lpm=2500.0), r"q_in_lpm = 2500 .* exceed q_max_lpm; allowed range \[0, 2000\] l/min"),
+    (dict(q_in_lpm=2500.0), r"q_in_lpm = 2500 .* exceed the pump limit; allowed range \[0, 2000\] l/min"),
     (dict(system="abc"), r"system = 'abc' is not allowed"),
     (dict(wellsim_cells=2), r"wellsim_cells = 2 is out of range"),
     (dict(t_end_s=300.5), r"t_end_s = 300.5 s must be a whole multiple of Ts_s"),

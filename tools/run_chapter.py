@@ -254,6 +254,32 @@ def check_names(requested: dict, allowed: dict, origin: str, cid: str) -> None:
         )
 
 
+WELL_PREFIX = "well."
+
+
+def fold_well_fields(params: dict, allowed: dict, origin: str, cid: str) -> dict:
+    """``well.<field>=v`` entries become one ``well_overrides`` mapping; unknown well fields are refused.
+
+    ``make chapter CH=continuous-agr P="well.total_depth_m=6000"`` changes one field
+    of the chapter's well (:mod:`mpdlib.wells`).
+    """
+    dotted = {k[len(WELL_PREFIX):]: v for k, v in params.items() if k.startswith(WELL_PREFIX)}
+    if not dotted:
+        return dict(params)
+    if "well_overrides" not in allowed:
+        raise S.StudiesError(f"chapter {cid!r}: {', '.join(WELL_PREFIX + k for k in dotted)} ({origin}): this "
+                             f"chapter takes no well")
+    sys.path.insert(0, str(S.REPO))
+    from mpdlib.wells import FIELDS
+    unknown = sorted(set(dotted) - set(FIELDS))
+    if unknown:
+        raise S.StudiesError(f"chapter {cid!r}: unknown well field(s) {unknown} ({origin}); a well file has: "
+                             f"{', '.join(FIELDS)}")
+    out = {k: v for k, v in params.items() if not k.startswith(WELL_PREFIX)}
+    out["well_overrides"] = {**(out.get("well_overrides") or {}), **dotted}
+    return out
+
+
 def _git(*args: str) -> str:
     try:
         return subprocess.run(["git", *args], cwd=S.REPO, capture_output=True, text=True,
@@ -366,9 +392,11 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
                                  "language": "python"}
     allowed = notebook_parameters(nb)
     # a command-line typo leaves the published chapter alone ...
+    overrides = fold_well_fields(overrides, allowed, "command line", cid)
     check_names(overrides, allowed, "command line", cid)
     try:
-        check_names(entry["parameters"], allowed, f"studies file {studies.name}", cid)
+        entry_params = fold_well_fields(entry["parameters"], allowed, f"studies file {studies.name}", cid)
+        check_names(entry_params, allowed, f"studies file {studies.name}", cid)
     except S.StudiesError:
         # ... but a chapter whose studies entry cannot run is not published
         remove_outputs(cid, book_dir, build_dir)
@@ -377,7 +405,9 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         return 0
 
     book_dir.mkdir(parents=True, exist_ok=True)
-    params = dict(entry["parameters"])
+    params = dict(entry_params)
+    if "well_overrides" in overrides and "well_overrides" in params:   # a field changed on the command line
+        overrides = {**overrides, "well_overrides": {**params["well_overrides"], **overrides["well_overrides"]}}
     params.update(overrides)
     params["chapter_id"] = cid
     params["out_dir"] = str(book_dir)

@@ -176,12 +176,16 @@ def parse_value(text: str):
 
 
 def parse_assignments(items: list[str]) -> dict:
-    """``["a=1", "b=x"]`` -> ``{"a": 1, "b": "x"}``."""
+    """``["a=1", "b=x", "well.total_depth_m=6000"]`` -> ``{"a": 1, "b": "x", "well.total_depth_m": 6000}``.
+
+    A dotted name (one dot) sets one field of a mapping parameter: ``well.<field>``
+    (tools/run_chapter.py folds it into ``well_overrides``).
+    """
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
         name = name.strip()
-        if not sep or not name.isidentifier():
+        if not sep or not all(part.isidentifier() for part in name.split(".")) or name.count(".") > 1:
             raise StudiesError(
                 f"bad parameter assignment {item!r}: expected name=value"
             )

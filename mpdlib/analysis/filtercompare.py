@@ -37,7 +37,7 @@ from mpdlib.params import SYSTEMS
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig, run_study
 from mpdlib.studies.profiles import PROFILE_NAMES
-from mpdlib.studies.schema import Schema, param
+from mpdlib.studies.schema import Schema, field_of, param
 
 FILTERS = {"ekf": "EKF", "ukf": "UKF"}
 """The filters compared (``estimator_kind``) and their labels."""
@@ -57,6 +57,8 @@ class UKFChapter(Schema):
     KIND = "ukf-vs-ekf chapter"
 
     system: str = param("agr", "agr: seawater above the mud; ors: air above the mud and a fill pump", choices=SYSTEMS)
+    well: str = field_of(StudyConfig, "well")
+    well_overrides: dict = field_of(StudyConfig, "well_overrides")
     t_end_s: float = param(3000.0, "length of every run", "s", lo=0.0, hi=1e6, lo_open=True)
     n_seeds: int = param(8, "seeds first_seed .. first_seed + n_seeds - 1, the same for both filters", lo=1)
     first_seed: int = param(1, "the first seed", lo=0)
@@ -100,8 +102,8 @@ class UKFChapter(Schema):
 
     def base(self):
         """The study parameters shared by every run."""
-        return dict(system=self.system, t_end_s=self.t_end_s, flow_profile=self.flow_profile, fusion=self.fusion,
-                    wellsim_cells=self.wellsim_cells)
+        return dict(system=self.system, well=self.well, well_overrides=self.well_overrides, t_end_s=self.t_end_s,
+                    flow_profile=self.flow_profile, fusion=self.fusion, wellsim_cells=self.wellsim_cells)
 
     def study_params(self, plant, telemetry, filt, seed):
         """The :class:`~mpdlib.studies.estimation.StudyConfig` parameters of one run of the grid.

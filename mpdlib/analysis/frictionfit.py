@@ -19,21 +19,30 @@ DEFAULT_BREAKPOINTS_LPM = (0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0)
 """Breakpoints of the piecewise-linear fit (l/min): dense where the curve bends."""
 
 
-def friction_samples(system, q_lpm, h=None, n_cells=100):
+def friction_samples(system, q_lpm, h=None, n_cells=100, well=None):
     """Steady BHP and friction of the high-fidelity well at flows ``q_lpm`` (l/min).
+
+    ``well`` (a :class:`~mpdlib.wells.spec.WellSpec`, default the thesis's) gives the
+    geometry, the mud and, when ``h`` is None, the level: its initial-estimate level
+    where the file gives one (the thesis's 2120 / 2020 m), else its start level.
 
     Returns a dict with ``q_lpm``, ``bhp_bar``, ``friction_bar`` and ``bhp_static_bar``.
     """
     from mpdlib.plant.wellsim import friction_curve
     q_lpm = np.asarray(q_lpm, dtype=float)
-    fc = friction_curve(units.lpm_to_m3s(q_lpm), system=system, h=h, n_cells=n_cells)
+    kw = {}
+    if well is not None:
+        kw = {"mud": well.mud(system), "config": well.wellsim_config()}
+        if h is None:
+            h = well.level(system, "estimate") or well.level(system)
+    fc = friction_curve(units.lpm_to_m3s(q_lpm), system=system, h=h, n_cells=n_cells, **kw)
     return {"q_lpm": q_lpm, "bhp_bar": units.pa_to_bar(fc["bhp"]),
             "friction_bar": units.pa_to_bar(fc["friction"]),
             "bhp_static_bar": float(units.pa_to_bar(fc["bhp_static"][0]))}
 
 
 def fit_family(system, q_max_lpm=2000.0, n_flows=201, fit_min_lpm=80.0,
-               breakpoints_lpm=DEFAULT_BREAKPOINTS_LPM, h=None, n_cells=100):
+               breakpoints_lpm=DEFAULT_BREAKPOINTS_LPM, h=None, n_cells=100, well=None):
     """Fit linear, affine, quadratic, full-quadratic and piecewise-linear friction.
 
     The polynomial models are fitted on ``q >= fit_min_lpm`` (the range where the
@@ -53,7 +62,7 @@ def fit_family(system, q_max_lpm=2000.0, n_flows=201, fit_min_lpm=80.0,
         raise ValueError(f"n_flows = {n_flows!r} must be an integer >= 10")
     # dense at low flow, where the curve bends, then uniform
     q = np.unique(np.r_[np.linspace(0.0, min(100.0, q_max_lpm), 41), np.linspace(0.0, q_max_lpm, int(n_flows))])
-    s = friction_samples(system, q, h=h, n_cells=n_cells)
+    s = friction_samples(system, q, h=h, n_cells=n_cells, well=well)
     q_si = units.lpm_to_m3s(q)
     F = units.bar_to_pa(s["friction_bar"])
     hi, lo = q >= fit_min_lpm, (q > 0) & (q < fit_min_lpm)

@@ -48,8 +48,9 @@ from mpdlib.analysis.sensitivity import (CHANNEL_KINDS, Channel, IdentModel, Tra
 from mpdlib.model.friction import Q_REF, Linear
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams, check_system
-from mpdlib.studies.profiles import FlowProfile, make_profile
-from mpdlib.studies.schema import Schema, param
+from mpdlib.studies.profiles import FlowProfile
+from mpdlib.studies.schema import Schema, field_of, param
+from mpdlib.studies.estimation import StudyConfig
 from mpdlib.validate import check_choice, check_positive, check_real
 
 __all__ = [
@@ -104,16 +105,17 @@ def from_study(process_noise="ekf", profile=None, sigma_sp_bar=None, sp_interval
                          "estimator_kind = 'ekf' only")
     well = build.well(cfg)
     if profile is None:
-        profile = make_profile(cfg.flow_profile, cfg.system, well.q_max, cfg.flow_scale)
+        profile = build.profile(cfg, well)
     elif not isinstance(profile, FlowProfile):
         raise ValueError(f"profile = {profile!r} must be a mpdlib.studies.profiles.FlowProfile or None")
     fr = build.friction_model(cfg)
     model = SimplifiedModel(cfg.system, well, fr)
-    ekf = build.estimator(cfg, model, profile.at(0.0)[0])
-    P0_std = np.sqrt(np.diag(ekf.P_phys))
-    q_ekf = np.sqrt(np.diag(ekf.Q) / cfg.dt_s) * ekf.scale
     truth = build.truth(cfg)
     x0 = np.r_[truth.h, truth.rho_a, fr.from_linear(truth.F_a)]
+    p_out0 = model.p_out(np.r_[truth.h, truth.rho_a, x0[2:]])     # the design plant's p_out at the start
+    ekf = build.estimator(cfg, model, profile.at(0.0)[0], p_out0)
+    P0_std = np.sqrt(np.diag(ekf.P_phys))
+    q_ekf = np.sqrt(np.diag(ekf.Q) / cfg.dt_s) * ekf.scale
     q_plant = np.r_[units.lpm_to_m3s(cfg.plant_sigma_q_lpm) * math.sqrt(cfg.dt_s) / well.A,
                     cfg.plant_sigma_rho_kgm3, np.zeros(fr.n)]
     q_std = {"ekf": q_ekf, "plant": q_plant, "none": np.zeros(model.n)}[process_noise]
@@ -213,6 +215,8 @@ class Setup:
         Pump limit, l/min (table 6.1).
     sigma_pout_bar, sigma_bhp_bar : float
         Sensor noise, bar.
+    well, well_overrides : str or WellSpec, dict
+        The well (:mod:`mpdlib.wells`), default the thesis's.
     """
 
     system: str = "agr"
@@ -222,6 +226,8 @@ class Setup:
     q_max_lpm: float = 2000.0
     sigma_pout_bar: float = 0.05
     sigma_bhp_bar: float = 0.2
+    well: object = "thesis"
+    well_overrides: dict = None
 
     def __post_init__(self):
         check_system(self.system)
@@ -235,7 +241,8 @@ class Setup:
     def params(self, **kw):
         """:func:`~mpdlib.studies.estimation.run_study` parameters of the base study, overridden by ``kw``."""
         base = dict(system=self.system, t_end_s=self.t_end_s, q_max_lpm=self.q_max_lpm,
-                    sigma_pout_bar=self.sigma_pout_bar, sigma_bhp_bar=self.sigma_bhp_bar)
+                    sigma_pout_bar=self.sigma_pout_bar, sigma_bhp_bar=self.sigma_bhp_bar, well=self.well,
+                    well_overrides=dict(self.well_overrides or {}))
         return {**base, **kw}
 
     def experiment(self, process_noise="plant", **kw):
@@ -259,6 +266,8 @@ class IdentifiabilityChapter(Schema):
     KIND = "identifiability"
 
     system: str = param("agr", "the system", choices=("agr", "ors"))
+    well: str = field_of(StudyConfig, "well")
+    well_overrides: dict = field_of(StudyConfig, "well_overrides")
     t_id_s: float = param(1800.0, "horizon of the question: identifiable within 30 minutes", "s", lo=0.0,
                           lo_open=True)
     target_rel: float = param(0.10, "friction at 1000 l/min known to within this fraction (one sigma)", lo=0.0,

@@ -26,7 +26,7 @@ from mpdlib.params import SYSTEMS
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig
 from mpdlib.studies.montecarlo import run_batch
-from mpdlib.studies.schema import Schema, param
+from mpdlib.studies.schema import Schema, field_of, param
 
 CASES = {"nominal (continuous BHP)": dict(bhp_interval_s=1.0, bhp_delay_s=0.0),
          "delayed (BHP every 30 s, 30 s late)": dict(bhp_interval_s=30.0, bhp_delay_s=30.0)}
@@ -46,6 +46,8 @@ class MCChapter(Schema):
     KIND = "monte-carlo chapter"
 
     system: str = param("agr", "agr: seawater above the mud; ors: air above the mud and a fill pump", choices=SYSTEMS)
+    well: str = field_of(StudyConfig, "well")
+    well_overrides: dict = field_of(StudyConfig, "well_overrides")
     n_seeds: int = param(200, "Monte-Carlo runs per case (seeds first_seed .. first_seed + n_seeds - 1)", lo=1)
     t_end_s: float = param(3000.0, "length of every run (at least the 300 s warm-up)", "s", lo=WARMUP_S, hi=1e6)
     first_seed: int = param(1, "the first seed", lo=0)
@@ -57,7 +59,7 @@ class MCChapter(Schema):
 
     def base(self):
         """The study parameters shared by every run."""
-        return dict(system=self.system, t_end_s=self.t_end_s)
+        return dict(system=self.system, well=self.well, well_overrides=self.well_overrides, t_end_s=self.t_end_s)
 
 
 def tunings(system="agr"):
@@ -130,13 +132,15 @@ def end_summary(res, cons, bnds):
     return out
 
 
-def mc_point(q_fric_bar, bhp_interval_s, bhp_delay_s, seed, n=SWEEP_RUNS, system="agr", t_end_s=3000.0):
+def mc_point(q_fric_bar, bhp_interval_s, bhp_delay_s, seed, n=SWEEP_RUNS, system="agr", t_end_s=3000.0,
+             well="thesis", well_overrides=None):
     """One point of the tuning sweep: ``n`` runs from ``seed`` on; consistency and friction RMSE at the end.
 
     Returns the metrics dict of :func:`mpdlib.studies.sweep.run_sweep`: ``nees_mean_after_300s``,
     ``nees_inside_frac``, ``friction_rmse_final_bar``, ``friction_sigma_final_bar``.
     """
-    r = run_batch(seeds=list(range(seed, seed + n)), system=system, t_end_s=t_end_s, bhp_interval_s=bhp_interval_s,
+    r = run_batch(seeds=list(range(seed, seed + n)), system=system, well=well, well_overrides=well_overrides or {},
+                  t_end_s=t_end_s, bhp_interval_s=bhp_interval_s,
                   bhp_delay_s=bhp_delay_s, q_fric_bar=q_fric_bar)
     cs = consistency(r, WARMUP_S)
     e, s = friction_rmse(r)

@@ -14,35 +14,51 @@ from mpdlib import units
 from mpdlib.estimation.fusion import DelayedFusion, horizon_steps
 from mpdlib.model.friction import Q_REF
 from mpdlib.noise import spawn, spawn_runs
-from mpdlib.params import RECONSTRUCTED_TRUTH, THESIS_INITIAL_ESTIMATE, MudState, WellParams
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, PLANTS, make_friction, resolve
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 from mpdlib.studies.loop import Schedule
 from mpdlib.studies.profiles import make_profile
+from mpdlib.wells import derive
+from mpdlib.wells.load import load_well
+
+THESIS_PUMP_LIMIT_LPM = 2000.0
+"""The pump limit the reconstructed profiles were written for (table 6.1), l/min."""
 
 Study = namedtuple("Study", "well model simple profile plant sensors filter fusion controller n_steps")
 """The components of one study (or batch), ready for :func:`~mpdlib.studies.loop.simulate`."""
 
 
+def well_spec(cfg):
+    """The study's well (:mod:`mpdlib.wells`): its ``well`` with its ``well_overrides``."""
+    return load_well(cfg.well, cfg.well_overrides)
+
+
 def well(cfg):
-    """Well constants (table 6.1) with this study's pump limit."""
-    return WellParams.from_edge(q_max_lpm=cfg.q_max_lpm)
+    """The design model's well constants (table 6.1 form) from the study's well; ``q_max_lpm`` overrides the pumps."""
+    return well_spec(cfg).design(cfg.q_max_lpm)
 
 
-def initial_estimate(cfg):
-    """Initial estimate (tables 6.2/6.3 unless overridden)."""
-    d = THESIS_INITIAL_ESTIMATE[cfg.system]
-    return MudState(h=d.h if cfg.h_est_m is None else cfg.h_est_m,
-                    rho_a=d.rho_a if cfg.rho_est_kgm3 is None else cfg.rho_est_kgm3,
-                    F_a=d.F_a if cfg.fa_est is None else cfg.fa_est)
+def initial_estimate(cfg, p_out0=None):
+    """Initial estimate: the study's overrides, else the well's (tables 6.2/6.3 for the thesis's well).
+
+    A well without an estimate in its file derives the level from ``p_out0`` (the
+    plant's p_out at the start, Pa) by eq. 3.3/3.6 (:mod:`mpdlib.wells.derive`).
+    """
+    from mpdlib.model.friction import Linear
+    from mpdlib.model.simplified import SimplifiedModel
+    eq33 = SimplifiedModel(cfg.system, well(cfg), Linear())
+    return derive.initial_estimate(well_spec(cfg), cfg.system, p_out0, eq33,
+                                   h=cfg.h_est_m, rho=cfg.rho_est_kgm3, fa=cfg.fa_est)
 
 
 def truth(cfg):
-    """True initial state of the design plant (its level also starts the high-fidelity well)."""
-    d = RECONSTRUCTED_TRUTH[cfg.system]
-    return MudState(h=d.h if cfg.h_true_m is None else cfg.h_true_m,
-                    rho_a=d.rho_a if cfg.rho_true_kgm3 is None else cfg.rho_true_kgm3,
-                    F_a=d.F_a if cfg.fa_true is None else cfg.fa_true)
+    """True initial state of the design plant: the study's overrides, else the well's."""
+    return derive.design_truth(well_spec(cfg), cfg.system, h=cfg.h_true_m, rho=cfg.rho_true_kgm3, fa=cfg.fa_true)
+
+
+def start_level(cfg):
+    """The riser level the plant starts at, m above the pump: ``h_true_m`` or the well's mud level."""
+    return well_spec(cfg).level(cfg.system) if cfg.h_true_m is None else cfg.h_true_m
 
 
 def friction_model(cfg):
@@ -61,10 +77,10 @@ def sensors(cfg):
 
 
 def friction_fit(cfg):
-    """The friction fits of the high-fidelity well (the ``friction`` chapter's numbers)."""
+    """The friction fits of the study's high-fidelity well (for the thesis's well, the ``friction`` chapter's)."""
     from mpdlib.analysis.frictionfit import DEFAULT_BREAKPOINTS_LPM, fit_family
     bp = DEFAULT_BREAKPOINTS_LPM if cfg.pwl_breakpoints_lpm is None else cfg.pwl_breakpoints_lpm
-    return fit_family(cfg.system, breakpoints_lpm=bp)
+    return fit_family(cfg.system, breakpoints_lpm=bp, well=well_spec(cfg))
 
 
 def design_model(cfg, well_params):
@@ -72,27 +88,37 @@ def design_model(cfg, well_params):
 
     The compressible model's bulk modulus and thermal expansion default to the
     high-fidelity mud's (known from the mud's lab data), or to 2 GPa and no
-    temperature effect against the design plant.
+    temperature effect against the design plant. Its string volume and annulus
+    inertia follow the well's geometry; its bit-flow lag ``tau`` is known (from
+    the steady hydraulics) only for the thesis's well and mud, so any other well
+    needs ``model_tau_s``.
     """
     cls = resolve(DESIGN_MODELS, "design_model", cfg.design_model)
     fr = friction_model(cfg)
     if cfg.design_model == "incompressible":
         return cls(cfg.system, well_params, fr)
     from mpdlib.model.compressible import DEFAULT_BETA
+    spec = well_spec(cfg)
     beta, alpha = DEFAULT_BETA, 0.0
     if cfg.plant == "wellsim":
-        from mpdlib.plant.wellsim import get_mud
-        mud = get_mud(cfg.system)
+        mud = spec.mud(cfg.system)
         beta, alpha = mud.beta, mud.alpha
     beta = beta if cfg.model_beta_pa is None else cfg.model_beta_pa
     alpha = alpha if cfg.model_alpha_per_k is None else cfg.model_alpha_per_k
-    return cls(cfg.system, well_params, fr, beta=beta, tau=cfg.model_tau_s, alpha=alpha)
+    geo = spec.geometry()
+    if cfg.model_tau_s is None and not derive.is_thesis_hydraulics(spec, cfg.system):
+        raise ValueError(f"model_tau_s = None: the compressible model's bit-flow lag is known only for the thesis's "
+                         f"well and mud, not for well {spec.name!r}; give model_tau_s in s (> 0)")
+    t = spec.temperature()
+    return cls(cfg.system, well_params, fr, beta=beta, tau=cfg.model_tau_s, alpha=alpha,
+               t_surface=t.t_surface, t_seabed=t.t_seabed, gradient=t.gradient,
+               annulus_inertia=sum((z2 - z1) / area for z1, z2, area, _ in geo.annulus_sections()))
 
 
-def _filter(cfg, model, theta0, fric_bar, q0):
-    """One filter; friction std and noise are in bar at Q_REF (0 = a known, fixed friction)."""
+def _filter(cfg, model, est, theta0, fric_bar, q0):
+    """One filter from the initial estimate ``est``; friction std and noise in bar at Q_REF (0: fixed friction)."""
     fr = model.friction
-    est = initial_estimate(cfg).check_against(model.well)
+    est.check_against(model.well)
     fixed = cfg.fric_std_rel == 0.0
     x0 = np.r_[est.h, est.rho_a, theta0]
     P0_std = np.r_[cfg.h_std_m, cfg.rho_std_kgm3, cfg.fric_std_rel * fric_bar * fr.scale]
@@ -106,17 +132,19 @@ def _filter(cfg, model, theta0, fric_bar, q0):
     return cls(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp, dt=cfg.dt_s, scaled=cfg.scaled)
 
 
-def estimator(cfg, model, q0):
+def estimator(cfg, model, q0, p_out0=None):
     """The filter of this study, started at main-pump flow ``q0`` (m^3/s).
 
     ``estimator_kind = "ekf"`` / ``"ukf"``: one augmented filter (chapter 5,
     appendix A). ``"switched"``: a :class:`~mpdlib.estimation.switched.SwitchedEKF`
     of linear-friction filters, one per band between ``switch_edges_lpm``.
-    ``friction_init = "table"`` starts the friction from the thesis's F_a
-    (tables 6.2/6.3); ``"fit"`` from the fit of this friction model to the
-    high-fidelity well's friction curve.
+    ``friction_init = "table"`` starts the friction from the well's initial F_a
+    (tables 6.2/6.3 for the thesis's well); ``"fit"`` from the fit of this
+    friction model to the high-fidelity well's friction curve. ``p_out0``, the
+    plant's p_out at the start (Pa), is needed when the well's file gives no
+    initial level (:func:`initial_estimate`).
     """
-    est = initial_estimate(cfg)
+    est = initial_estimate(cfg, p_out0)
     fric_bar = units.pa_to_bar(est.F_a * Q_REF)  # the friction's size at Q_REF, for its std
     if cfg.estimator_kind == "switched":
         from mpdlib.estimation.switched import SwitchedEKF
@@ -129,29 +157,37 @@ def estimator(cfg, model, q0):
             else:  # the effective linear friction at the band's middle flow
                 qm = units.m3s_to_lpm(0.5 * (lo + min(hi, 2 * lo if np.isinf(hi) else hi)))
                 fa = units.bar_to_pa(np.interp(qm, fit["q_lpm"], fit["friction_bar"])) / units.lpm_to_m3s(qm)
-            filters.append(_filter(cfg, model, np.array([fa]), fric_bar, q0))
+            filters.append(_filter(cfg, model, est, np.array([fa]), fric_bar, q0))
         return SwitchedEKF(filters, edges, q0)
     if cfg.friction_init == "fit":
         theta0 = np.asarray(friction_fit(cfg)["fits"][cfg.friction]["theta"])
     else:
         theta0 = model.friction.from_linear(est.F_a)
-    return _filter(cfg, model, theta0, fric_bar, q0)
+    return _filter(cfg, model, est, theta0, fric_bar, q0)
 
 
 def plant(cfg, well_params, rng):
-    """The plant: the design model with our reconstructed truth, or the high-fidelity well.
+    """The plant: the design model with the well's truth, or the high-fidelity well itself.
 
-    The high-fidelity well's pumps take this study's ``q_max_lpm``; ``rng`` (a
-    generator, or one per run) drives the design plant's flow disturbance.
+    The high-fidelity well takes the well's geometry, mud, temperature and pumps
+    (its pump limit overridden by ``q_max_lpm`` when given) and starts at the
+    study's level; ``rng`` (a generator, or one per run) drives the design
+    plant's flow disturbance.
     """
     cls = resolve(PLANTS, "plant", cfg.plant)
     if cfg.plant == "wellsim":
-        from mpdlib.plant.wellsim import PumpSpec, WellSimConfig
-        spec = PumpSpec(q_max=well_params.q_max)
-        conf = WellSimConfig(main_pump=spec, extraction_pump=spec, fill_pump=spec)
-        return cls(cfg.system, config=conf, n_cells=cfg.wellsim_cells, h0=truth(cfg).h)
+        spec = well_spec(cfg)
+        return cls(cfg.system, config=spec.wellsim_config(cfg.q_max_lpm), mud=spec.mud(cfg.system),
+                   n_cells=cfg.wellsim_cells, h0=start_level(cfg))
     return cls(cfg.system, well_params, truth(cfg), rng, sigma_q=units.lpm_to_m3s(cfg.plant_sigma_q_lpm),
                sigma_rho=cfg.plant_sigma_rho_kgm3)
+
+
+def profile(cfg, well_params):
+    """The study's flow profile, scaled to the well's pump limit (the thesis's profiles are for 2000 l/min)."""
+    spec = well_spec(cfg)
+    return make_profile(cfg.flow_profile, cfg.system, well_params.q_max,
+                        cfg.flow_scale * spec.pump_q_max_lpm / THESIS_PUMP_LIMIT_LPM)
 
 
 def build_study(cfg, cache=None, seeds=None):
@@ -162,25 +198,30 @@ def build_study(cfg, cache=None, seeds=None):
     ``estimator_kind = "ekf"`` and ``design_model = "incompressible"``.
     """
     from mpdlib.model.simplified import SimplifiedModel
+    spec = well_spec(cfg)
     w = well(cfg)
-    profile = make_profile(cfg.flow_profile, cfg.system, w.q_max, cfg.flow_scale)
+    prof = profile(cfg, w)
     model = design_model(cfg, w)
     simple = SimplifiedModel(cfg.system, w, friction_model(cfg))   # for the plant's friction "truth"
-    filt = estimator(cfg, model, profile.at(0.0)[0])
     if seeds is None:
         rng_plant, rng_sensors = spawn(cfg.seed, 2)
     else:
-        from mpdlib.estimation.batched import BatchedEKF
         rng_plant, rng_sensors = spawn_runs(seeds, 2)
-        filt = BatchedEKF.from_ekf(filt, len(rng_plant))
     if cache is not None and cfg.plant == "wellsim":
         from mpdlib.plant.cache import cached
-        key = (cfg.system, cfg.wellsim_cells, truth(cfg).h, cfg.flow_profile, cfg.flow_scale, cfg.q_max_lpm,
-               cfg.t_end_s, cfg.dt_s)
+        key = (spec.key(), cfg.system, cfg.wellsim_cells, start_level(cfg), cfg.flow_profile, cfg.flow_scale,
+               cfg.q_max_lpm, cfg.t_end_s, cfg.dt_s)
         pl = cached(cache, key, lambda: plant(cfg, w, rng_plant))
     else:
         pl = plant(cfg, w, rng_plant)
+    p_out0 = None
+    if cfg.h_est_m is None and spec.level(cfg.system, "estimate") is None:   # the level from the first p_out
+        p_out0 = float(np.ravel(pl.reset(*prof.at(0.0))["p_out"])[0])
+    filt = estimator(cfg, model, prof.at(0.0)[0], p_out0)
+    if seeds is not None:
+        from mpdlib.estimation.batched import BatchedEKF
+        filt = BatchedEKF.from_ekf(filt, len(rng_plant))
     tel = Telemetry(sensors(cfg), cfg.dt_s, rng_sensors)
     fusion = DelayedFusion(filt, horizon_steps(cfg.bhp_delay_s, cfg.dt_s), cfg.fusion)
     n_steps = int(round(cfg.t_end_s / cfg.dt_s)) + 1
-    return Study(w, model, simple, profile, pl, tel, filt, fusion, Schedule(profile, cfg.dt_s), n_steps)
+    return Study(w, model, simple, prof, pl, tel, filt, fusion, Schedule(prof, cfg.dt_s), n_steps)

@@ -53,6 +53,9 @@ class ControlConfig(Schema):
     KIND = "control"
 
     system: str = param("agr", "agr: q_out manipulated; ors: q_out and the fill pump", choices=SYSTEMS)
+    well: str = param("thesis", "the well: a shipped name (mpdlib/wells) or a path to a well file", kind="any")
+    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: well.<field>=v)",
+                                 kind="any")
     scenario: str = param("tracking", "tracking (set-point steps) or connection (q_in to zero and back)",
                           choices=SCENARIOS)
     feedback: str = param("measured", "the BHP the controller acts on", choices=FEEDBACK)
@@ -90,17 +93,22 @@ class ControlConfig(Schema):
     sigma_bhp_bar: float = param(0.2, "BHP noise std (measured and mud pulse)", "bar", lo=0.0, lo_open=True)
     # plant
     wellsim_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
-    mud_rho_ref_kgm3: float = param(None, "pit density of the well's mud (None: the calibrated mud)", "kg/m^3",
+    mud_rho_ref_kgm3: float = param(None, "pit density of the well's mud (None: the well file's)", "kg/m^3",
                                     lo=800.0, hi=2500.0, kind="float")
-    pump_rate_lpm_per_s: float = param(1000.0 / 60.0, "rate limit of every pump", "l/min per s", lo=0.0,
-                                       lo_open=True)
-    q_max_lpm: float = param(2000.0, "pump limit of every pump", "l/min", lo=0.0, lo_open=True)
+    pump_rate_lpm_per_s: float = param(None, "rate limit of every pump (None: the well's)", "l/min per s", lo=0.0,
+                                       lo_open=True, kind="float")
+    q_max_lpm: float = param(None, "pump limit of every pump (None: the well's)", "l/min", lo=0.0, lo_open=True,
+                             kind="float")
 
     def check(self):
         """Rules between parameters; fills ``t_end_s`` from the scenario when it is None."""
-        if self.q_in_lpm > self.q_max_lpm or self.conn_q_lpm > self.q_max_lpm:
+        if not isinstance(self.well_overrides, dict):
+            raise ValueError(f"well_overrides = {self.well_overrides!r} must be a mapping of well-file field -> value")
+        well_spec(self).check_system(self.system)
+        q_max = pump_limit_lpm(self)
+        if self.q_in_lpm > q_max or self.conn_q_lpm > q_max:
             raise ValueError(f"q_in_lpm = {self.q_in_lpm:g} / conn_q_lpm = {self.conn_q_lpm:g} l/min exceed "
-                             f"q_max_lpm; allowed range [0, {self.q_max_lpm:g}] l/min")
+                             f"the pump limit; allowed range [0, {q_max:g}] l/min")
         if self.ref_low_bar > min(self.ref_start_bar, self.ref_end_bar):
             raise ValueError(f"ref_low_bar = {self.ref_low_bar:g} bar is out of range; allowed range "
                              f"[1, {min(self.ref_start_bar, self.ref_end_bar):g}] bar")
@@ -141,15 +149,39 @@ def main_pump_profile(cfg):
                  (a + 2 * r + hld, q, 0, 0), (max(cfg.t_end_s, a + 2 * r + hld + 1), q, 0, 0)]
         if a == 0.0:
             table = table[1:]
-    return FlowProfile(table, units.lpm_to_m3s(cfg.q_max_lpm), "ors", 1.0)
+    return FlowProfile(table, units.lpm_to_m3s(pump_limit_lpm(cfg)), "ors", 1.0)
+
+
+def well_spec(cfg):
+    """The study's well (:mod:`mpdlib.wells`)."""
+    from mpdlib.wells import load_well
+    return load_well(cfg.well, cfg.well_overrides)
+
+
+def pump_limit_lpm(cfg):
+    """Pump limit of the study, l/min: ``q_max_lpm``, else the well's."""
+    return well_spec(cfg).pump_q_max_lpm if cfg.q_max_lpm is None else cfg.q_max_lpm
+
+
+def pump_rate_lpm_per_s(cfg):
+    """Rate limit of every pump, l/min per s: ``pump_rate_lpm_per_s``, else the well's."""
+    if cfg.pump_rate_lpm_per_s is None:
+        return well_spec(cfg).pump_rate_lpm_per_min / 60.0
+    return cfg.pump_rate_lpm_per_s
+
+
+def pump_rate(cfg):
+    """Rate limit of every pump, m^3/s per s."""
+    return units.lpm_to_m3s(pump_rate_lpm_per_s(cfg))
 
 
 def _plant(cfg):
-    from mpdlib.plant.wellsim import PumpSpec, WellSimConfig, get_mud
+    from mpdlib.plant.wellsim import PumpSpec
     from mpdlib.plant.wellsim.plant import WellSimPlant
-    spec = PumpSpec(q_max=units.lpm_to_m3s(cfg.q_max_lpm), rate_max=units.lpm_to_m3s(cfg.pump_rate_lpm_per_s))
-    conf = WellSimConfig(main_pump=spec, extraction_pump=spec, fill_pump=spec)
-    mud = get_mud(cfg.system)
+    spec = well_spec(cfg)
+    pumps = PumpSpec(q_max=units.lpm_to_m3s(pump_limit_lpm(cfg)), rate_max=pump_rate(cfg))
+    conf = spec.wellsim_config().with_(main_pump=pumps, extraction_pump=pumps, fill_pump=pumps)
+    mud = spec.mud(cfg.system)
     if cfg.mud_rho_ref_kgm3 is not None:
         mud = mud.with_(rho_ref=cfg.mud_rho_ref_kgm3)
     return WellSimPlant(cfg.system, config=conf, mud=mud, n_cells=cfg.wellsim_cells)
@@ -174,18 +206,19 @@ def level_for_bhp(plant, bhp_target, q_in):
 
 @dataclass
 class ControlResult:
-    """Table (edge units), metrics and parameters of a closed-loop run."""
+    """Table (edge units), metrics, parameters and resolved well of a closed-loop run."""
 
     table: dict
     metrics: dict
     params: dict
+    well: dict = None
 
 
 def run_control(**params):
     """Run one closed-loop study; see :class:`ControlConfig` for the parameters."""
     cfg = ControlConfig.from_params(**params)
     Ts = cfg.Ts_s
-    q_max = units.lpm_to_m3s(cfg.q_max_lpm)
+    q_max = units.lpm_to_m3s(pump_limit_lpm(cfg))
     prof = main_pump_profile(cfg)
     plant = _plant(cfg)
     q_in0 = prof.at(0.0)[0]
@@ -196,13 +229,14 @@ def run_control(**params):
     # thesis's initial density and friction (tables 6.2, 6.3), and the level that makes eq. 3.3/3.6 match the
     # first p_out reading; BHP every step for measured feedback, by mud pulse for estimated feedback
     delayed = cfg.feedback == "estimated"
-    est = StudyConfig(system=cfg.system, dt_s=Ts, t_end_s=Ts, q_max_lpm=cfg.q_max_lpm,
+    est = StudyConfig(system=cfg.system, well=cfg.well, well_overrides=cfg.well_overrides, dt_s=Ts, t_end_s=Ts,
+                      q_max_lpm=pump_limit_lpm(cfg),
                       bhp_interval_s=cfg.bhp_interval_s if delayed else Ts,
                       bhp_delay_s=cfg.bhp_delay_s if delayed else 0.0, bhp_min_flow_lpm=cfg.bhp_min_flow_lpm,
                       sigma_pout_bar=cfg.sigma_pout_bar, sigma_bhp_bar=cfg.sigma_bhp_bar)
     well = build.well(est)
     model = build.design_model(est, well)
-    h_est = model.level_from_pout(out0["p_out"], build.initial_estimate(est).rho_a)
+    h_est = model.level_from_pout(out0["p_out"], build.initial_estimate(est, out0["p_out"]).rho_a)
     est = est.replace(h_est_m=float(np.clip(h_est, 1.0, well.h_r - 1.0)))
     filt = build.estimator(est, model, q_in0)
     fusion = DelayedFusion(filt, horizon_steps(est.bhp_delay_s, Ts), "rollback")
@@ -216,12 +250,12 @@ def run_control(**params):
     Kp, Ti = pi_tuning_integrator(-dpdh / sim.A, cfg.tau_c_s, Ts)
     n_min, n_max = net_range(cfg.system, q_max)
     pi = PIController(Kp=Kp, Ti=Ti, Ts=Ts, u_min=n_min, u_max=n_max,
-                      rate_max=units.lpm_to_m3s(cfg.pump_rate_lpm_per_s), u0=q_in0, anti_windup=cfg.anti_windup)
+                      rate_max=pump_rate(cfg), u0=q_in0, anti_windup=cfg.anti_windup)
     ff = None
     if cfg.feedforward:
         from mpdlib.analysis.frictionfit import fit_family
         from mpdlib.control.feedforward import FrictionFeedForward
-        s = fit_family(cfg.system, n_cells=cfg.wellsim_cells)["samples"]
+        s = fit_family(cfg.system, n_cells=cfg.wellsim_cells, well=well_spec(cfg))["samples"]
         ff = FrictionFeedForward(units.lpm_to_m3s(s["q_lpm"]), units.bar_to_pa(s["friction_bar"]), prof, sim.A,
                                  dpdh, cfg.ff_lead_s)
     n_warm = int(round(cfg.warmup_s / Ts))
@@ -230,7 +264,11 @@ def run_control(**params):
     n_steps = n_warm + int(round(cfg.t_end_s / Ts)) + 1
     rec = simulate(plant, tel, fusion, ctrl, n_steps, Ts, Recorder(store_P=False))
     tab = control_table(rec, ctrl.log, n_warm)
-    return ControlResult(tab, control_metrics(tab, cfg), cfg.asdict())
+    params = {**cfg.asdict(), "q_max_lpm": pump_limit_lpm(cfg),          # the values used, resolved from the well
+              "pump_rate_lpm_per_s": pump_rate_lpm_per_s(cfg)}
+    if not isinstance(params["well"], str):
+        params["well"] = well_spec(cfg).name
+    return ControlResult(tab, control_metrics(tab, cfg), params, well_spec(cfg).edge())
 
 
 CONTROL_COLUMNS = ("t_s ref_bar bhp_true_bar bhp_meas_bar bhp_est_bar bhp_used_bar pout_true_bar h_true_m h_est_m "

@@ -21,16 +21,14 @@ time step, the ``run`` column holding the display label) and
 """
 
 import csv
-import dataclasses
 import json
 import os
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from mpdlib.analysis.controlkpis import FF_SUFFIX
 from mpdlib.studies.control import ControlConfig
-from mpdlib.studies.schema import Schema, param
+from mpdlib.studies.schema import Schema, field_of, param
 
-_CONTROL_FIELDS = {f.name: f for f in fields(ControlConfig)}
 _TRACK, _CONN = {"scenario": ("tracking",)}, {"scenario": ("connection",)}
 
 BASE_KEYS = ("measured", "estimated", "estimated_gated")
@@ -42,8 +40,7 @@ RUN_KEYS = BASE_KEYS + tuple(k + FF_SUFFIX for k in BASE_KEYS)
 
 def _as_in_control(name):
     """The :class:`~mpdlib.studies.control.ControlConfig` field ``name`` (its default, doc, unit and range)."""
-    f = _CONTROL_FIELDS[name]
-    return dataclasses.field(default=f.default, metadata=f.metadata)
+    return field_of(ControlConfig, name)
 
 
 @dataclass(frozen=True)
@@ -58,6 +55,8 @@ class ControlChapter(Schema):
     KIND = "control chapter"
 
     system: str = _as_in_control("system")
+    well: str = _as_in_control("well")
+    well_overrides: dict = _as_in_control("well_overrides")
     scenario: str = _as_in_control("scenario")
     step_every_measured_s: float = param(1000.0, "set-point step interval of the run on measured BHP", "s",
                                          lo=0.0, lo_open=True, used_if=_TRACK)
@@ -94,7 +93,8 @@ def plan(cfg):
         a connection adds ``estimated_gated`` and, with ``feedforward_compare``,
         each of the three again with ``feedforward=True`` under ``<key>_ff``.
     """
-    base = dict(system=cfg.system, scenario=cfg.scenario, q_in_lpm=cfg.q_in_lpm,
+    base = dict(system=cfg.system, well=cfg.well, well_overrides=cfg.well_overrides, scenario=cfg.scenario,
+                q_in_lpm=cfg.q_in_lpm,
                 mud_rho_ref_kgm3=cfg.mud_rho_ref_kgm3, tau_c_s=cfg.tau_c_s, t_end_s=cfg.t_end_s, seed=cfg.seed,
                 wellsim_cells=cfg.wellsim_cells)
     if cfg.scenario == "tracking":
@@ -153,7 +153,11 @@ def chapter_document(chapter_id, cfg, runs, labels, extra=None):
                "run_parameters": {k: r.params for k, r in runs.items()},
                "run_labels": {k: labels[k] for k in runs}}
     metrics.update(extra or {})
-    return {"chapter": chapter_id, "parameters": cfg.asdict(), "metrics": metrics}
+    doc = {"chapter": chapter_id, "parameters": cfg.asdict(), "metrics": metrics}
+    wells = [r.well for r in runs.values() if getattr(r, "well", None) is not None]
+    if wells:
+        doc["well"] = wells[0]
+    return doc
 
 
 def write_outputs(out_dir, chapter_id, cfg, runs, labels, extra=None):

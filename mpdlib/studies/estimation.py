@@ -17,9 +17,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mpdlib import units
 from mpdlib.analysis.metrics import estimation_metrics
 from mpdlib.estimation.fusion import FUSION_MODES
-from mpdlib.params import SYSTEMS, WellParams
+from mpdlib.params import SYSTEMS
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, FRICTION_MODELS, PLANTS
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 from mpdlib.studies import build
@@ -36,9 +37,10 @@ _WHY_DESIGN = "the high-fidelity well's density and friction come from its mud, 
 class StudyConfig(Schema):
     """Every parameter of an estimation study, in edge units, validated on construction.
 
-    ``None`` for an initial estimate or truth value means the thesis's table value
-    (initial estimate, tables 6.2/6.3) or our reconstruction (truth,
-    :data:`mpdlib.params.RECONSTRUCTED_TRUTH`).
+    ``None`` for an initial estimate or truth value means the well's
+    (:mod:`mpdlib.wells`): for the thesis's well the tables 6.2/6.3 and our
+    reconstructed truth, for any other well values derived from it
+    (:mod:`mpdlib.wells.derive`).
     """
 
     KIND = "study"
@@ -46,6 +48,9 @@ class StudyConfig(Schema):
     system: str = param("agr", "agr: seawater above the mud; ors: air above the mud and a fill pump", choices=SYSTEMS)
     plant: str = param("design", "design: the thesis's model (ch. 6); wellsim: the high-fidelity well (ch. 7)",
                        choices=tuple(PLANTS))
+    well: str = param("thesis", "the well: a shipped name (mpdlib/wells) or a path to a well file", kind="any")
+    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: well.<field>=v)",
+                                 kind="any")
     t_end_s: float = param(3000.0, "length of the run", "s", lo=0.0, hi=1e6, lo_open=True)
     dt_s: float = param(1.0, "grid step of plant, sensors and filter", "s", lo=0.0, hi=60.0, lo_open=True)
     seed: int = param(1, "seed of the plant and sensor noise", lo=0)
@@ -62,7 +67,8 @@ class StudyConfig(Schema):
     # flows
     flow_profile: str = param("nominal", "reconstructed pump profile (mpdlib.studies.profiles)", choices=PROFILE_NAMES)
     flow_scale: float = param(1.0, "multiplies every flow (6.2: unphysically high flow)", lo=0.0, lo_open=True)
-    q_max_lpm: float = param(2000.0, "pump limit of every pump (table 6.1)", "l/min", lo=0.0, lo_open=True)
+    q_max_lpm: float = param(None, "pump limit of every pump (None: the well's; table 6.1: 2000)", "l/min", lo=0.0,
+                             lo_open=True, kind="float")
     # estimator
     estimator_kind: str = param("ekf", "ekf | ukf | switched (one EKF per band of q_in, 7.3)", choices=tuple(ESTIMATORS))
     design_model: str = param("incompressible", "the filter's model: eqs 3.2-3.7 or mpdlib.model.compressible",
@@ -76,16 +82,16 @@ class StudyConfig(Schema):
     switch_edges_lpm: list = param([400.0, 1100.0], "switched bank: band edges of q_in", "l/min", lo=0.0,
                                    lo_open=True, kind="floats", used_if={"estimator_kind": ("switched",)})
     friction: str = param("linear", "friction model of the filter (chapter 4)", choices=tuple(FRICTION_MODELS))
-    friction_init: str = param("table", "table: thesis F_a; fit: the friction chapter's fit to the well",
+    friction_init: str = param("table", "table: the well's initial F_a (thesis: tables 6.2/6.3); fit: the fit to the well",
                                choices=("table", "fit"))
     pwl_breakpoints_lpm: list = param(None, "breakpoints of the piecewise friction", "l/min", lo=0.0,
                                       kind="floats", used_if={"friction": ("piecewise",)})
     scaled: bool = param(True, "run the filter on the scaled state")
-    h_est_m: float = param(None, "initial level estimate (None: tables 6.2/6.3)", "m", lo=0.0, lo_open=True,
+    h_est_m: float = param(None, "initial level estimate (None: the well's; thesis: tables 6.2/6.3)", "m", lo=0.0, lo_open=True,
                            kind="float")
-    rho_est_kgm3: float = param(None, "initial density estimate (None: tables 6.2/6.3)", "kg/m^3", lo=0.0,
+    rho_est_kgm3: float = param(None, "initial density estimate (None: the well's; thesis: tables 6.2/6.3)", "kg/m^3", lo=0.0,
                                 lo_open=True, kind="float")
-    fa_est: float = param(None, "initial linear friction factor (None: tables 6.2/6.3)", "Pa/(m^3/s)", lo=0.0,
+    fa_est: float = param(None, "initial linear friction factor (None: the well's; thesis: tables 6.2/6.3)", "Pa/(m^3/s)", lo=0.0,
                           kind="float")
     h_std_m: float = param(20.0, "initial std of the level", "m", lo=0.0, lo_open=True)
     rho_std_kgm3: float = param(30.0, "initial std of the density", "kg/m^3", lo=0.0, lo_open=True)
@@ -95,11 +101,11 @@ class StudyConfig(Schema):
     q_fric_bar: float = param(1e-3, "random walk of the friction at 1000 l/min", "bar/sqrt(s)", lo=0.0,
                               lo_open=True)
     # design plant (truth)
-    h_true_m: float = param(None, "true initial level (None: our reconstruction)", "m", lo=0.0, lo_open=True,
+    h_true_m: float = param(None, "true initial level (None: the well's mud level)", "m", lo=0.0, lo_open=True,
                             kind="float")
-    rho_true_kgm3: float = param(None, "true density of the design plant (None: reconstruction)", "kg/m^3",
+    rho_true_kgm3: float = param(None, "true density of the design plant (None: the well's)", "kg/m^3",
                                  lo=0.0, lo_open=True, kind="float", used_if=_DESIGN, why=_WHY_DESIGN)
-    fa_true: float = param(None, "true friction factor of the design plant (None: reconstruction)", "Pa/(m^3/s)",
+    fa_true: float = param(None, "true friction factor of the design plant (None: the well's)", "Pa/(m^3/s)",
                            lo=0.0, kind="float", used_if=_DESIGN, why=_WHY_DESIGN)
     plant_sigma_q_lpm: float = param(5.0, "design plant: flow disturbance on the level", "l/min", lo=0.0,
                                      used_if=_DESIGN, why=_WHY_DESIGN)
@@ -110,7 +116,9 @@ class StudyConfig(Schema):
                                used_if={"plant": ("wellsim",)}, why="the design plant has no grid")
 
     def check(self):
-        """Rules between parameters."""
+        """Rules between parameters, and the well must be one well that has this system."""
+        if not isinstance(self.well_overrides, dict):
+            raise ValueError(f"well_overrides = {self.well_overrides!r} must be a mapping of well-file field -> value")
         if self.design_model == "compressible" and self.estimator_kind == "switched":
             raise ValueError("design_model = 'compressible' is not combined with estimator_kind = 'switched'; "
                              "allowed: estimator_kind = 'ekf' or 'ukf'")
@@ -119,9 +127,10 @@ class StudyConfig(Schema):
                 raise ValueError(f"friction = {self.friction!r}: the switched bank uses linear friction per band; "
                                  f"allowed value 'linear'")
             e = self.switch_edges_lpm
-            if not e or any(b <= a for a, b in zip(e[:-1], e[1:])) or max(e) > self.q_max_lpm:
+            q_max = units.m3s_to_lpm(build.well(self).q_max)
+            if not e or any(b <= a for a, b in zip(e[:-1], e[1:])) or max(e) > q_max:
                 raise ValueError(f"switch_edges_lpm = {e!r} must be a non-empty, strictly increasing list of flows "
-                                 f"in (0, q_max_lpm = {self.q_max_lpm:g}] l/min")
+                                 f"in (0, q_max = {q_max:g}] l/min")
         if self.friction == "piecewise" and self.pwl_breakpoints_lpm is None:
             raise ValueError("pwl_breakpoints_lpm = None: friction = 'piecewise' needs at least two "
                              "breakpoints in l/min, e.g. [0, 500, 1000, 1500]")
@@ -131,7 +140,9 @@ class StudyConfig(Schema):
         n = self.t_end_s / self.dt_s
         if abs(n - round(n)) > 1e-9:
             raise ValueError(f"t_end_s = {self.t_end_s:g} s must be a whole multiple of dt_s = {self.dt_s:g} s")
-        h_r = WellParams().h_r
+        spec = build.well_spec(self)          # refuses a bad well before any run
+        spec.check_system(self.system)
+        h_r = spec.pump_depth_m
         for name in ("h_est_m", "h_true_m"):
             v = getattr(self, name)
             if v is not None and not 0.0 < v < h_r:
@@ -145,11 +156,12 @@ class StudyConfig(Schema):
 
 @dataclass
 class StudyResult:
-    """A run's tidy table (dict of equal-length arrays, edge units), metrics and parameters."""
+    """A run's tidy table (dict of equal-length arrays, edge units), metrics, parameters and resolved well."""
 
     table: dict
     metrics: dict
     params: dict
+    well: dict = None
 
 
 def run_study(*, cache=None, **params):
@@ -172,7 +184,11 @@ def run_study(*, cache=None, **params):
     metrics["n_rollbacks"] = int(s.fusion.rollbacks)
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
     metrics.update(summary)
-    return StudyResult(tab, metrics, cfg.asdict())
+    spec = build.well_spec(cfg)
+    params = {**cfg.asdict(), "q_max_lpm": spec.pump_q_max_lpm if cfg.q_max_lpm is None else cfg.q_max_lpm}
+    if not isinstance(params["well"], str):     # a WellSpec given in Python: the parameters name it
+        params["well"] = spec.name
+    return StudyResult(tab, metrics, params, spec.edge())
 
 
 def save_result(result, out_dir, chapter_id, extra_metrics=None):
@@ -188,6 +204,8 @@ def save_result(result, out_dir, chapter_id, extra_metrics=None):
     data = np.column_stack([result.table[c] for c in cols])
     np.savetxt(csv_path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
     doc = {"chapter": chapter_id, "metrics": result.metrics, "parameters": result.params}
+    if result.well is not None:
+        doc["well"] = result.well
     if extra_metrics:
         doc["metrics"] = {**doc["metrics"], **extra_metrics}
     with open(json_path, "w") as f:

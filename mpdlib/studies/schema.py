@@ -26,7 +26,7 @@ from numbers import Integral, Real
 
 from mpdlib.validate import check_choice, check_int, check_real, reject_unknown
 
-KINDS = ("float", "int", "bool", "str", "floats", "names", "windows", "any")
+KINDS = ("float", "int", "bool", "str", "floats", "names", "windows", "per_system", "any")
 
 
 def param(default, doc, unit="", lo=None, hi=None, lo_open=False, hi_open=False, choices=None, kind=None,
@@ -45,9 +45,10 @@ def param(default, doc, unit="", lo=None, hi=None, lo_open=False, hi_open=False,
         Allowed range of a number, or of every entry of a list of numbers.
     choices : tuple, optional
         Allowed values of a string.
-    kind : {"float", "int", "bool", "str", "floats", "names", "windows", "any"}, optional
+    kind : {"float", "int", "bool", "str", "floats", "names", "windows", "per_system", "any"}, optional
         Inferred from the default when not given (``None`` defaults and lists of
         names, ``"names"``: a list of strings from ``choices``, need it).
+        ``"per_system"``: one number, or a mapping ``{"agr": x, "ors": y}``, each in range.
     optional : bool, optional
         Whether ``None`` is allowed; default: when the default is ``None``.
     used_if : dict, optional
@@ -64,9 +65,19 @@ def param(default, doc, unit="", lo=None, hi=None, lo_open=False, hi_open=False,
             "choices": None if choices is None else tuple(choices), "kind": kind,
             "optional": default is None if optional is None else optional,
             "used_if": {k: tuple(v) for k, v in (used_if or {}).items()}, "why": why}
-    if isinstance(default, list):
-        return dataclasses.field(default_factory=lambda d=default: list(d), metadata=meta)
+    if isinstance(default, (list, dict)):
+        return dataclasses.field(default_factory=lambda d=default: type(d)(d), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
+
+
+def field_of(schema, name):
+    """A copy of ``schema``'s field ``name`` (default, doc, unit, range) for another schema: one definition."""
+    f = next((f for f in fields(schema) if f.name == name), None)
+    if f is None:
+        raise ValueError(f"{schema.__name__} has no field {name!r}")
+    if f.default is MISSING:
+        return dataclasses.field(default_factory=f.default_factory, metadata=f.metadata)
+    return dataclasses.field(default=f.default, metadata=f.metadata)
 
 
 def _infer(default):
@@ -129,6 +140,13 @@ def _check_value(name, v, m):
         if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
             raise ValueError(f"{name} = {v!r} must be a list of names from {list(m['choices'] or ())}")
         return [check_choice(f"{name}[{i}]", x, m["choices"]) for i, x in enumerate(v)]
+    if kind == "per_system":
+        if isinstance(v, dict):
+            unknown = sorted(set(v) - {"agr", "ors"})
+            if unknown or not v:
+                raise ValueError(f"{name} = {v!r}: a per-system value needs the keys agr and/or ors, not {unknown}")
+            return {s: check_real(f"{name}.{s}", x, **rng) for s, x in v.items()}
+        return check_real(name, v, **rng)
     if kind == "windows":
         from mpdlib.sensors.telemetry import check_windows
         return [list(w) for w in check_windows(name, v)]
