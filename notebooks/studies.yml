@@ -211,6 +211,14 @@ chapters:
     notebook: control-summary.md
     parameters: {}
     after: [control-tracking-agr, control-tracking-ors, control-connection-ors]
+  other-wells:
+    title: "Other wells: does the model do better where friction is a larger share of BHP? (thesis 9.2)"
+    thesis: >-
+      Section 9.2, future work: "test the model against other wells to see if the model will give better
+      approximations in wells where the bottom hole pressure alter more when the flow is increased".
+    notebook: other-wells.md
+    parameters: {}
+    smoke: {t_end_s: 600.0, t_id_s: 300.0, wellsim_cells: 30}
   ukf-vs-ekf:
     title: "Unscented against extended Kalman filter (thesis appendix A)"
     notebook: ukf-vs-ekf.md

@@ -27,3 +27,12 @@ def test_chapter_metrics_drop_the_curves():
     m = chapter_metrics({"agr": _result([0.0, 5.0, 1000.0], [0.0, 2.0, 5.68])})
     assert m["agr"]["friction_at_1000_lpm_bar"] == 5.68 and m["agr"]["jump_at_first_flow_bar"] == 2.0
     assert m["agr"]["fits"]["linear"] == {"names": ["F_a"], "theta": [3.4e7], "max_above_bar": 0.5}
+
+
+def test_linear_rank_counts_from_the_best():
+    r = _result([0.0, 5.0, 1000.0], [0.0, 2.0, 5.68])
+    assert headline(r)["linear_rank"] == 1                     # alone in its family
+    r["fits"].update(affine={"max_above_bar": 0.1}, quadratic={"max_above_bar": 0.9})
+    assert headline(r)["linear_rank"] == 2
+    r["fits"]["quadratic"]["max_above_bar"] = 0.2
+    assert headline(r)["linear_rank"] == 3                     # the worst of three

@@ -42,3 +42,12 @@ def test_the_counter_counts_code_not_comments(tmp_path):
     p.write_text("---\njupytext:\n  text_representation:\n    extension: .md\n    format_name: myst\n---\n\n"
                  "# T\n\n```{code-cell} ipython3\n# a comment\n\nx = 1\ny = 2  # trailing\n```\n\ntext\n")
     assert code_lines(p) == 2
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.name)
+def test_papermill_reads_every_parameter(path):
+    """papermill's parameter inspection parses each line of the cell (a second '=' in a comment defeats it)."""
+    from papermill.translators import PythonTranslator
+    cell = next(c for c in jupytext.read(path).cells if "parameters" in c.metadata.get("tags", []))
+    names = [ln.split("=")[0].strip() for ln in cell.source.splitlines() if ln.strip() and not ln.startswith("#")]
+    assert [p.name for p in PythonTranslator.inspect(cell)] == names

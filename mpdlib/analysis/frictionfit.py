@@ -34,7 +34,7 @@ def friction_samples(system, q_lpm, h=None, n_cells=100, well=None):
     if well is not None:
         kw = {"mud": well.mud(system), "config": well.wellsim_config()}
         if h is None:
-            h = well.level(system, "estimate") or well.level(system)
+            h = well.reference_level(system)
     fc = friction_curve(units.lpm_to_m3s(q_lpm), system=system, h=h, n_cells=n_cells, **kw)
     return {"q_lpm": q_lpm, "bhp_bar": units.pa_to_bar(fc["bhp"]),
             "friction_bar": units.pa_to_bar(fc["friction"]),

@@ -10,9 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mpdlib.analysis.wellchapter import BothSystems, well_fields
+from mpdlib.studies.schema import Schema, param
 from mpdlib.units import bar_to_pa, lpm_to_m3s
 from mpdlib.validate import check_positive
-from mpdlib.studies.schema import Schema, param
 
 
 def headline(result, q_ref_lpm=1000.0):
@@ -30,8 +31,9 @@ def headline(result, q_ref_lpm=1000.0):
     dict
         ``friction_ref_bar`` (friction at the sample nearest ``q_ref_lpm``), ``F_a``
         (the effective linear factor ``friction / q_ref``, Pa s/m^3),
-        ``first_flow_lpm`` (the smallest sampled flow above zero) and ``jump_bar``
-        (the friction there: the yield-stress jump).
+        ``first_flow_lpm`` (the smallest sampled flow above zero), ``jump_bar``
+        (the friction there: the yield-stress jump) and ``linear_rank`` (1 for the
+        smallest, ``len(fits)`` for the largest ``max_above_bar`` of the family).
 
     Raises
     ------
@@ -44,8 +46,9 @@ def headline(result, q_ref_lpm=1000.0):
         raise ValueError(f"samples q_lpm = {q!r}: no flow above 0 l/min")
     fa = fr[np.argmin(abs(q - q_ref_lpm))]
     first = np.argmax(q > 0)
+    worse = sum(f["max_above_bar"] <= result["fits"]["linear"]["max_above_bar"] for f in result["fits"].values())
     return {"friction_ref_bar": fa, "F_a": bar_to_pa(fa) / lpm_to_m3s(q_ref_lpm),
-            "first_flow_lpm": q[first], "jump_bar": fr[first]}
+            "first_flow_lpm": q[first], "jump_bar": fr[first], "linear_rank": int(worse)}
 
 
 def chapter_metrics(results):
@@ -62,8 +65,11 @@ def chapter_metrics(results):
     return out
 
 
+_WELL = well_fields()
+
+
 @dataclass(frozen=True)
-class FrictionChapter(Schema):
+class FrictionChapter(BothSystems, Schema):
     """Parameters of the ``friction`` chapter (thesis chapter 4)."""
 
     KIND = "friction"
@@ -74,5 +80,7 @@ class FrictionChapter(Schema):
     pwl_breakpoints_lpm: list = param([0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
                                       "breakpoints of the piecewise-linear fit", "l/min", lo=0.0, kind="floats")
     n_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
-    h_agr_m: float = param(2120.0, "AGR riser mud level (table 6.2)", "m", lo=0.0, lo_open=True)
-    h_ors_m: float = param(2020.0, "ORS riser mud level (table 6.3)", "m", lo=0.0, lo_open=True)
+    well: str = _WELL[0]
+    well_overrides: dict = _WELL[1]
+    h_agr_m: float = _WELL[2]
+    h_ors_m: float = _WELL[3]

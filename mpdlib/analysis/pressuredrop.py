@@ -26,7 +26,9 @@ from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import THESIS_INITIAL_ESTIMATE, WellParams
 from mpdlib.plant.wellsim import WellSimulator
 from mpdlib.plant.wellsim.config import check_system
+from mpdlib.analysis.wellchapter import BothSystems, well_fields
 from mpdlib.studies.schema import Schema, param
+from mpdlib.wells import derive
 from mpdlib.validate import check_real
 
 CURVE_KEYS = ("q", "bhp_hifi", "bhp_pit", "bhp_fit", "pout_hifi", "pout_pit", "pout_fit", "comp", "temp", "fric_hifi")
@@ -35,7 +37,7 @@ high-fidelity well, the mud-log and the fitted set-up; the compression and tempe
 parts of the hydrostatic pressure at the bit; the high-fidelity friction (all bar)."""
 
 
-def high_fidelity_steady(system, h, q_lpm, n_cells=100):
+def high_fidelity_steady(system, h, q_lpm, n_cells=100, spec=None):
     """Steady state of the high-fidelity well at level ``h`` (m) and flow ``q_lpm`` (l/min).
 
     Returns
@@ -50,7 +52,7 @@ def high_fidelity_steady(system, h, q_lpm, n_cells=100):
     """
     system = check_system(system)
     check_real("q_lpm", q_lpm, lo=0.0, unit="l/min")
-    sim = WellSimulator(system, h0=h, n_cells=n_cells)
+    sim = WellSimulator(system, h0=h, n_cells=n_cells, **_well_kw(spec, system))
     q = units.lpm_to_m3s(q_lpm)
     out = sim.steady_state(q, q, 0.0, h=h)
     prof = sim.pressure_profile()
@@ -66,6 +68,11 @@ def high_fidelity_steady(system, h, q_lpm, n_cells=100):
             "temp_bar": units.pa_to_bar(temp), "z_mud": zm, "p_mud": pm}
 
 
+def _well_kw(spec, system):
+    """The simulator's mud and configuration of ``spec`` (nothing: the thesis's defaults)."""
+    return {} if spec is None else {"mud": spec.mud(system), "config": spec.wellsim_config()}
+
+
 def simplified_pressures(system, rho_a, F_a, h, q_lpm, well=None):
     """``(p_out, BHP)`` (Pa) of eqs 3.3/3.4 (AGR) or 3.6/3.7 (ORS) with linear friction ``F_a q``."""
     m = SimplifiedModel(system, WellParams() if well is None else well, Linear())
@@ -73,7 +80,7 @@ def simplified_pressures(system, rho_a, F_a, h, q_lpm, well=None):
     return m.p_out(x), m.bhp(x, units.lpm_to_m3s(q_lpm))
 
 
-def pressure_drop_curves(system, h, flows_lpm, n_cells=100, F_a=None, well=None):
+def pressure_drop_curves(system, h, flows_lpm, n_cells=100, F_a=None, well=None, spec=None):
     """BHP and p_out of the well and of both simplified set-ups at the steady flows ``flows_lpm``.
 
     Parameters
@@ -89,6 +96,9 @@ def pressure_drop_curves(system, h, flows_lpm, n_cells=100, F_a=None, well=None)
         Linear friction factor (Pa s/m^3) of both set-ups; default the thesis's
         initial estimate (tables 6.2, 6.3).
     well : WellParams, optional
+        The simplified model's constants (default: ``spec``'s, or table 6.1).
+    spec : mpdlib.wells.WellSpec, optional
+        The well (default the thesis's); its initial estimate gives the default ``F_a``.
 
     Returns
     -------
@@ -99,14 +109,17 @@ def pressure_drop_curves(system, h, flows_lpm, n_cells=100, F_a=None, well=None)
     system = check_system(system)
     if len(flows_lpm) == 0:
         raise ValueError("flows_lpm = []: give at least one flow (l/min)")
-    well = WellParams() if well is None else well
-    F_a = THESIS_INITIAL_ESTIMATE[system].F_a if F_a is None else check_real("F_a", F_a, lo=0.0, unit="Pa s/m^3")
-    base = high_fidelity_steady(system, h, 0.0, n_cells)
+    well = (WellParams() if spec is None else spec.design()) if well is None else well
+    if F_a is None:
+        F_a = THESIS_INITIAL_ESTIMATE[system].F_a if spec is None else \
+            derive.initial_estimate(spec, system, h=h).F_a
+    F_a = check_real("F_a", F_a, lo=0.0, unit="Pa s/m^3")
+    base = high_fidelity_steady(system, h, 0.0, n_cells, spec)
     rho_fit = base["out"]["rho_a_hyd"]      # the density that makes eq. 3.4/3.7 exact at rest
     c = {k: [] for k in CURVE_KEYS}
     bar = units.pa_to_bar
     for q in flows_lpm:
-        r = high_fidelity_steady(system, h, q, n_cells)
+        r = high_fidelity_steady(system, h, q, n_cells, spec)
         po_pit, bh_pit = simplified_pressures(system, r["rho_pit"], F_a, h, q, well)
         po_fit, bh_fit = simplified_pressures(system, rho_fit, F_a, h, q, well)
         c["q"].append(q)
@@ -213,7 +226,7 @@ def simplified_profile(system, rho_a, F_a, h, q_lpm, well=None):
     return z, model.profile(np.array([h, rho_a, F_a]), units.lpm_to_m3s(q_lpm), z)
 
 
-def profile_comparison(system, cv, q_lpm, n_cells=100, well=None):
+def profile_comparison(system, cv, q_lpm, n_cells=100, well=None, spec=None):
     """The well's profile at ``q_lpm`` against the mud-log simplified profile of the curves ``cv``.
 
     Returns
@@ -224,15 +237,18 @@ def profile_comparison(system, cv, q_lpm, n_cells=100, well=None):
         well's depths), ``pump_depth`` and ``surface_depth`` (the riser mud surface), m.
     """
     well = WellParams() if well is None else well
-    pr = high_fidelity_steady(system, cv["h"], q_lpm, n_cells)["prof"]
+    pr = high_fidelity_steady(system, cv["h"], q_lpm, n_cells, spec)["prof"]
     z, p_s = simplified_profile(system, cv["rho_pit"], cv["F_a"], cv["h"], q_lpm, well)
     return {"profile": pr, "z_simplified": z, "p_simplified": p_s,
             "difference": np.interp(pr["z_annulus"], z, p_s) - pr["p_annulus"],
             "pump_depth": well.h_r, "surface_depth": well.h_r - cv["h"]}
 
 
+_WELL = well_fields()
+
+
 @dataclass(frozen=True)
-class PressureDropChapter(Schema):
+class PressureDropChapter(BothSystems, Schema):
     """Parameters of the ``pressure-drop`` chapter."""
 
     KIND = "pressure-drop"
@@ -241,5 +257,7 @@ class PressureDropChapter(Schema):
                             "steady main-pump flows compared", "l/min", lo=0.0, kind="floats")
     profile_flow_lpm: float = param(1000.0, "flow of the along-depth comparison", "l/min", lo=0.0)
     n_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
-    h_agr_m: float = param(2120.0, "AGR riser mud level (table 6.2)", "m", lo=0.0, lo_open=True)
-    h_ors_m: float = param(2020.0, "ORS riser mud level (table 6.3)", "m", lo=0.0, lo_open=True)
+    well: str = _WELL[0]
+    well_overrides: dict = _WELL[1]
+    h_agr_m: float = _WELL[2]
+    h_ors_m: float = _WELL[3]

@@ -26,11 +26,18 @@ def clean(v):
     return v
 
 
-def write_metrics(out_dir, chapter_id, parameters, metrics):
-    """Write ``{"chapter", "parameters", "metrics"}`` to ``<out_dir>/<chapter_id>.metrics.json``; return the path."""
+def write_metrics(out_dir, chapter_id, parameters, metrics, well=None, sort_keys=True):
+    """Write ``<out_dir>/<chapter_id>.metrics.json``; return the path.
+
+    The file holds ``{"chapter", "parameters", "metrics"}`` and, when ``well`` (the
+    resolved well's fields, :meth:`mpdlib.wells.WellSpec.edge`) is given, ``"well"``.
+    ``sort_keys=False`` keeps the mappings' order (where the order means something).
+    """
     os.makedirs(out_dir, exist_ok=True)
     path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
+    doc = {"chapter": chapter_id, "parameters": parameters, "metrics": metrics}
+    if well is not None:
+        doc["well"] = well
     with open(path, "w") as fh:
-        json.dump(clean({"chapter": chapter_id, "parameters": parameters, "metrics": metrics}), fh, indent=2,
-                  sort_keys=True)
+        json.dump(clean(doc), fh, indent=2, sort_keys=sort_keys)
     return path

@@ -54,7 +54,7 @@ class ControlConfig(Schema):
 
     system: str = param("agr", "agr: q_out manipulated; ors: q_out and the fill pump", choices=SYSTEMS)
     well: str = param("thesis", "the well: a shipped name (mpdlib/wells) or a path to a well file", kind="any")
-    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: well.<field>=v)",
+    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: P entries well.<field>)",
                                  kind="any")
     scenario: str = param("tracking", "tracking (set-point steps) or connection (q_in to zero and back)",
                           choices=SCENARIOS)

@@ -21,11 +21,11 @@ time step, the ``run`` column holding the display label) and
 """
 
 import csv
-import json
 import os
 from dataclasses import dataclass
 
 from mpdlib.analysis.controlkpis import FF_SUFFIX
+from mpdlib.report.metricsjson import write_metrics
 from mpdlib.studies.control import ControlConfig
 from mpdlib.studies.schema import Schema, field_of, param
 
@@ -172,10 +172,8 @@ def write_outputs(out_dir, chapter_id, cfg, runs, labels, extra=None):
         The paths of the JSON and the CSV file.
     """
     doc = chapter_document(chapter_id, cfg, runs, labels, extra)
-    os.makedirs(out_dir, exist_ok=True)
-    json_path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
-    with open(json_path, "w") as fh:
-        json.dump(doc, fh, indent=2, default=lambda v: None)
+    json_path = write_metrics(out_dir, chapter_id, doc["parameters"], doc["metrics"], well=doc.get("well"),
+                              sort_keys=False)   # runs in RUN_KEYS order
     cols = list(next(iter(runs.values())).table)
     csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
     with open(csv_path, "w", newline="") as fh:

@@ -11,7 +11,6 @@ metrics of :func:`mpdlib.analysis.metrics.estimation_metrics`.
 :func:`save_result` writes ``<id>.results.csv`` and ``<id>.metrics.json``.
 """
 
-import json
 import os
 from dataclasses import dataclass
 
@@ -22,6 +21,7 @@ from mpdlib.analysis.metrics import estimation_metrics
 from mpdlib.estimation.fusion import FUSION_MODES
 from mpdlib.params import SYSTEMS
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, FRICTION_MODELS, PLANTS
+from mpdlib.report.metricsjson import write_metrics
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 from mpdlib.studies import build
 from mpdlib.studies.columns import estimation_table
@@ -49,7 +49,7 @@ class StudyConfig(Schema):
     plant: str = param("design", "design: the thesis's model (ch. 6); wellsim: the high-fidelity well (ch. 7)",
                        choices=tuple(PLANTS))
     well: str = param("thesis", "the well: a shipped name (mpdlib/wells) or a path to a well file", kind="any")
-    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: well.<field>=v)",
+    well_overrides: dict = param({}, "fields of the well file changed for this study (make chapter: P entries well.<field>)",
                                  kind="any")
     t_end_s: float = param(3000.0, "length of the run", "s", lo=0.0, hi=1e6, lo_open=True)
     dt_s: float = param(1.0, "grid step of plant, sensors and filter", "s", lo=0.0, hi=60.0, lo_open=True)
@@ -196,18 +196,11 @@ def save_result(result, out_dir, chapter_id, extra_metrics=None):
 
     Returns the two paths. ``extra_metrics`` (a dict) is merged into the JSON.
     """
-    from mpdlib.report.metricsjson import clean
     os.makedirs(out_dir, exist_ok=True)
     csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
-    json_path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
     cols = list(result.table)
     data = np.column_stack([result.table[c] for c in cols])
     np.savetxt(csv_path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
-    doc = {"chapter": chapter_id, "metrics": result.metrics, "parameters": result.params}
-    if result.well is not None:
-        doc["well"] = result.well
-    if extra_metrics:
-        doc["metrics"] = {**doc["metrics"], **extra_metrics}
-    with open(json_path, "w") as f:
-        json.dump(clean(doc), f, indent=2, sort_keys=True)
+    json_path = write_metrics(out_dir, chapter_id, result.params, {**result.metrics, **(extra_metrics or {})},
+                              well=result.well)
     return csv_path, json_path

@@ -215,6 +215,14 @@ class WellSpec(Schema):
             return None
         return self.pump_depth_m - self.value(name, system)
 
+    def reference_level(self, system):
+        """The level steady studies use (m): the initial-estimate level where the file gives one, else the start level.
+
+        The thesis's: 2120 m (AGR) and 2020 m (ORS), tables 6.2 and 6.3.
+        """
+        h = self.level(system, "estimate")
+        return self.level(system) if h is None else h
+
     def edge(self):
         """The resolved well for metrics files and parameter boxes (edge units), every field."""
         return self.asdict()
