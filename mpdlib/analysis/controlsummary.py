@@ -8,11 +8,11 @@ The page reads the metrics files the control chapters wrote
 run is found by its key, never by its display label.
 """
 
-import json
 import os
 from dataclasses import dataclass
 
 from mpdlib.analysis import controlkpis as kp
+from mpdlib.report.metricsjson import read_metrics, write_metrics
 from mpdlib.studies.schema import Schema, param
 
 CONTROL_CHAPTERS = ("control-tracking-agr", "control-tracking-ors", "control-connection-ors")
@@ -51,8 +51,7 @@ def load_chapters(out_dir, chapters):
         path = os.path.join(out_dir, f"{c}.metrics.json")
         if not os.path.isfile(path):
             raise FileNotFoundError(f"{path} is missing: run chapter {c!r} first (make book orders it before this one)")
-        with open(path) as fh:
-            docs[c] = json.load(fh)
+        docs[c] = read_metrics(path)
     return docs
 
 
@@ -125,10 +124,6 @@ def write_summary(out_dir, chapter_id, cfg, claim_rows):
     str
         The path written.
     """
-    os.makedirs(out_dir, exist_ok=True)
-    path = os.path.join(out_dir, f"{chapter_id}.metrics.json")
-    with open(path, "w") as fh:
-        json.dump({"chapter": chapter_id, "parameters": cfg.asdict(),
-                   "metrics": {"claims": [dict(zip(("claim", "number", "verdict"), c)) for c in claim_rows]}},
-                  fh, indent=2)
-    return path
+    return write_metrics(out_dir, chapter_id, cfg.asdict(),
+                         {"claims": [dict(zip(("claim", "number", "verdict"), c)) for c in claim_rows]},
+                         sort_keys=False)

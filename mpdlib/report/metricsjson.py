@@ -41,3 +41,23 @@ def write_metrics(out_dir, chapter_id, parameters, metrics, well=None, sort_keys
     with open(path, "w") as fh:
         json.dump(clean(doc), fh, indent=2, sort_keys=sort_keys)
     return path
+
+
+def _nan_for_null(v):
+    if isinstance(v, dict):
+        return {k: _nan_for_null(x) for k, x in v.items()}
+    if isinstance(v, list):
+        return [_nan_for_null(x) for x in v]
+    return float("nan") if v is None else v
+
+
+def read_metrics(path):
+    """A metrics file written by :func:`write_metrics`, with its metrics' ``null`` read back as NaN.
+
+    ``null`` in ``"metrics"`` is a number the run could not give (NaN when written); the
+    parameters and the well keep their ``None``.
+    """
+    with open(path) as fh:
+        doc = json.load(fh)
+    doc["metrics"] = _nan_for_null(doc.get("metrics", {}))
+    return doc

@@ -3,10 +3,9 @@ name: high-friction
 description: >-
   The thesis's 9220 m well drilled one hole size smaller: 9 5/8" casing to 7000 m and an
   8 1/2" open hole below it, with 5" drill pipe and 6 3/4" collars, the same two muds and the
-  same riser. The annulus is about half as wide, so the friction at 1000 l/min is about four
-  times the thesis's (26 bar AGR, 74 bar ORS, 1.6 % and 4.5 % of BHP). This well tests the
-  thesis's hypothesis (section 9.2) that the model does better where BHP changes more with
-  flow.
+  same riser. The annulus is about half as wide, so the friction is several times the
+  thesis's (the other-wells chapter computes it). This well tests the thesis's hypothesis
+  (section 9.2) that the model does better where BHP changes more with flow.
 source: >-
   Standard API 5CT / API 5DP sizes: 9 5/8" 47 lb/ft casing, ID 8.681" = 0.2205 m; 8 1/2"
   bit = 0.2159 m; 5" 19.5 lb/ft drill pipe, ID 4.276" = 0.1086 m; 6 3/4" drill collars with a

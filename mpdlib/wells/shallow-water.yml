@@ -2,10 +2,10 @@
 name: shallow-water
 description: >-
   An AGR well in 700 m of water (subsea pump at the seabed), 4500 m deep with the casing shoe
-  at 2500 m, drilled with a lighter water-based mud (1450 kg/m^3) described by its Fann
-  viscometer readings. Today's thesis-only code refused such a well (its fixed levels of
-  2120 m and more lie above a 700 m riser). The friction is 0.74 % of BHP, twice the
-  thesis's AGR share, because the hydrostatic BHP is much lower (641 bar at rest).
+  at 2500 m, drilled with a lighter water-based mud (1450 kg/m³) described by its Fann
+  viscometer readings. The thesis's levels (2120 m of mud and more above the pump) would not
+  fit in this 700 m riser, so the file gives its own. With a much lower hydrostatic BHP the
+  friction is a larger share of it than in the thesis's AGR well.
 source: >-
   Depths typical of an upper-slope dual-gradient application (riserless mud recovery and
   subsea pumping are used from a few hundred metres of water). Fann readings typical of a
