@@ -228,3 +228,12 @@ def test_generate_removes_a_stale_chapters_deps_file(tmp_path):
     assert not (build / "mpdlib.files").exists()
     assert (build / "mpdlib-data.files").read_text() == "".join(
         f + "\n" for f in S.mpdlib_data_files(REPO))
+
+
+def test_a_run_into_another_book_dir_keeps_its_records_beside_it(tmp_path):
+    """``--book-dir`` elsewhere without ``--build-dir``: the book's build/deps are not touched."""
+    import argparse
+    ns = argparse.Namespace
+    assert RC._build_dir(ns(book_dir=S.DEFAULT_BOOK, build_dir=None)) == S.DEFAULT_BUILD
+    assert RC._build_dir(ns(book_dir=tmp_path / "b", build_dir=None)) == tmp_path / "b" / ".build"
+    assert RC._build_dir(ns(book_dir=tmp_path / "b", build_dir=tmp_path / "x")) == tmp_path / "x"

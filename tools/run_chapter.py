@@ -466,6 +466,13 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     return 0
 
 
+def _build_dir(args):
+    """The build dir: given, or build/ for the book, or one beside another book dir (never the book's records)."""
+    if args.build_dir is not None:
+        return args.build_dir
+    return S.DEFAULT_BUILD if args.book_dir.resolve() == S.DEFAULT_BOOK else args.book_dir / ".build"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         description="Execute one chapter of the book with papermill.",
@@ -480,7 +487,8 @@ def main(argv=None) -> int:
     ap.add_argument("--notebooks-dir", type=Path, default=None,
                     help="default: the studies file's directory")
     ap.add_argument("--book-dir", type=Path, default=S.DEFAULT_BOOK)
-    ap.add_argument("--build-dir", type=Path, default=S.DEFAULT_BUILD)
+    ap.add_argument("--build-dir", type=Path, default=None,
+                    help="deps and timing records (default: build/ for the book, <book-dir>/.build for another)")
     ap.add_argument("--log-output", action="store_true",
                     help="stream the notebook's output while it runs")
     ap.add_argument("--check", action="store_true",
@@ -493,7 +501,7 @@ def main(argv=None) -> int:
         overrides.update(S.parse_assignments([f"{n}={v}" for n, v in args.parameter]))
         return run(args.chapter, overrides, studies,
                    (args.notebooks_dir or studies.parent).resolve(),
-                   args.book_dir.resolve(), args.build_dir.resolve(), args.log_output,
+                   args.book_dir.resolve(), _build_dir(args).resolve(), args.log_output,
                    check_only=args.check)
     except S.StudiesError as exc:
         print(f"run_chapter: error: {exc}", file=sys.stderr)
