@@ -237,3 +237,12 @@ def test_a_run_into_another_book_dir_keeps_its_records_beside_it(tmp_path):
     assert RC._build_dir(ns(book_dir=S.DEFAULT_BOOK, build_dir=None)) == S.DEFAULT_BUILD
     assert RC._build_dir(ns(book_dir=tmp_path / "b", build_dir=None)) == tmp_path / "b" / ".build"
     assert RC._build_dir(ns(book_dir=tmp_path / "b", build_dir=tmp_path / "x")) == tmp_path / "x"
+
+
+def test_a_relative_well_file_is_taken_from_where_the_command_runs(tmp_path):
+    (tmp_path / "my.yml").write_text("name: my\n")
+    got = RC.anchor_well_path({"well": "my.yml", "seed": 1}, tmp_path, "command line", "ch")
+    assert got == {"well": str((tmp_path / "my.yml").resolve()), "seed": 1}
+    assert RC.anchor_well_path({"well": "thesis"}, tmp_path, "command line", "ch") == {"well": "thesis"}
+    with pytest.raises(S.StudiesError, match=r"well = 'gone.yml' \(command line\): no such well file"):
+        RC.anchor_well_path({"well": "gone.yml"}, tmp_path, "command line", "ch")

@@ -280,6 +280,22 @@ def fold_well_fields(params: dict, allowed: dict, origin: str, cid: str) -> dict
     return out
 
 
+def anchor_well_path(params: dict, base: Path, origin: str, cid: str) -> dict:
+    """A ``well`` given as a relative path to a YAML file is taken relative to ``base``.
+
+    ``base`` is the directory the command runs in (for ``make chapter``: the
+    repository) for the command line, and the studies file's directory for an
+    entry; the notebook itself runs in ``notebooks/``. A missing file is refused here.
+    """
+    well = params.get("well")
+    if not isinstance(well, str) or not well.endswith((".yml", ".yaml")):
+        return params
+    path = Path(well) if os.path.isabs(well) else (base / well).resolve()
+    if not path.is_file():
+        raise S.StudiesError(f"chapter {cid!r}: well = {well!r} ({origin}): no such well file {path}")
+    return {**params, "well": str(path)}
+
+
 def _git(*args: str) -> str:
     try:
         return subprocess.run(["git", *args], cwd=S.REPO, capture_output=True, text=True,
@@ -394,9 +410,11 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     # a command-line typo leaves the published chapter alone ...
     overrides = fold_well_fields(overrides, allowed, "command line", cid)
     check_names(overrides, allowed, "command line", cid)
+    overrides = anchor_well_path(overrides, Path.cwd(), "command line", cid)
     try:
         entry_params = fold_well_fields(entry["parameters"], allowed, f"studies file {studies.name}", cid)
         check_names(entry_params, allowed, f"studies file {studies.name}", cid)
+        entry_params = anchor_well_path(entry_params, studies.parent, f"studies file {studies.name}", cid)
     except S.StudiesError:
         # ... but a chapter whose studies entry cannot run is not published
         remove_outputs(cid, book_dir, build_dir)
