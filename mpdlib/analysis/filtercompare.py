@@ -33,7 +33,6 @@ from mpdlib import units
 from mpdlib.analysis.metrics import rmse
 from mpdlib.analysis.replay import replay
 from mpdlib.estimation.fusion import FUSION_MODES
-from mpdlib.params import SYSTEMS
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig, run_study
 from mpdlib.studies.profiles import PROFILE_NAMES
@@ -56,7 +55,7 @@ class UKFChapter(Schema):
 
     KIND = "ukf-vs-ekf chapter"
 
-    system: str = param("agr", "agr: seawater above the mud; ors: air above the mud and a fill pump", choices=SYSTEMS)
+    system: str = field_of(StudyConfig, "system")
     well: str = field_of(StudyConfig, "well")
     well_overrides: dict = field_of(StudyConfig, "well_overrides")
     t_end_s: float = param(3000.0, "length of every run", "s", lo=0.0, hi=1e6, lo_open=True)

@@ -32,7 +32,7 @@ def friction_samples(system, q_lpm, h=None, n_cells=100, well=None):
     q_lpm = np.asarray(q_lpm, dtype=float)
     kw = {}
     if well is not None:
-        kw = {"mud": well.mud(system), "config": well.wellsim_config()}
+        kw = well.wellsim_kwargs(system)
         if h is None:
             h = well.reference_level(system)
     fc = friction_curve(units.lpm_to_m3s(q_lpm), system=system, h=h, n_cells=n_cells, **kw)

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 from mpdlib import units
 from mpdlib.analysis.consistency import consistency, friction_rmse, per_run_rmse, spread, state_rmse
-from mpdlib.params import SYSTEMS
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig
 from mpdlib.studies.montecarlo import run_batch
@@ -45,7 +44,7 @@ class MCChapter(Schema):
 
     KIND = "monte-carlo chapter"
 
-    system: str = param("agr", "agr: seawater above the mud; ors: air above the mud and a fill pump", choices=SYSTEMS)
+    system: str = field_of(StudyConfig, "system")
     well: str = field_of(StudyConfig, "well")
     well_overrides: dict = field_of(StudyConfig, "well_overrides")
     n_seeds: int = param(200, "Monte-Carlo runs per case (seeds first_seed .. first_seed + n_seeds - 1)", lo=1)

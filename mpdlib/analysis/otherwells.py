@@ -31,7 +31,7 @@ from mpdlib.analysis.identifiability import friction_bound
 from mpdlib.studies.estimation import run_study
 from mpdlib.studies.schema import Schema, param
 from mpdlib.wells import load_well, shipped
-from mpdlib.wells.derive import Q_FA
+from mpdlib.wells.derive import static_numbers
 
 CASES = {"continuous": dict(bhp_interval_s=1.0, bhp_delay_s=0.0),
          "delayed": dict(bhp_interval_s=30.0, bhp_delay_s=30.0),
@@ -63,11 +63,8 @@ class OtherWellsChapter(Schema):
 
 def friction_share(spec, system, n_cells=100):
     """The well's friction at 1000 l/min, its hydrostatic BHP at rest (bar) and their ratio, at its start level."""
-    from mpdlib.plant.wellsim.simulator import WellSimulator
-    sim = WellSimulator(system, mud=spec.mud(system), config=spec.wellsim_config(), n_cells=n_cells,
-                        h0=spec.level(system))
-    c = sim.friction_curve([0.0, Q_FA])
-    fric, bhp0 = units.pa_to_bar(c["friction"][1]), units.pa_to_bar(c["bhp"][0])
+    s = static_numbers(spec, system, n_cells)
+    fric, bhp0 = units.pa_to_bar(s["friction"]), units.pa_to_bar(s["bhp_rest"])
     return {"friction_bar": float(fric), "bhp_static_bar": float(bhp0), "share": float(fric / bhp0)}
 
 

@@ -70,7 +70,7 @@ def high_fidelity_steady(system, h, q_lpm, n_cells=100, spec=None):
 
 def _well_kw(spec, system):
     """The simulator's mud and configuration of ``spec`` (nothing: the thesis's defaults)."""
-    return {} if spec is None else {"mud": spec.mud(system), "config": spec.wellsim_config()}
+    return {} if spec is None else spec.wellsim_kwargs(system)
 
 
 def simplified_pressures(system, rho_a, F_a, h, q_lpm, well=None):

@@ -177,8 +177,8 @@ def plant(cfg, well_params, rng):
     cls = resolve(PLANTS, "plant", cfg.plant)
     if cfg.plant == "wellsim":
         spec = well_spec(cfg)
-        return cls(cfg.system, config=spec.wellsim_config(cfg.q_max_lpm), mud=spec.mud(cfg.system),
-                   n_cells=cfg.wellsim_cells, h0=start_level(cfg))
+        return cls(cfg.system, **spec.wellsim_kwargs(cfg.system, cfg.q_max_lpm), n_cells=cfg.wellsim_cells,
+                   h0=start_level(cfg))
     return cls(cfg.system, well_params, truth(cfg), rng, sigma_q=units.lpm_to_m3s(cfg.plant_sigma_q_lpm),
                sigma_rho=cfg.plant_sigma_rho_kgm3)
 

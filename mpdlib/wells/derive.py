@@ -24,26 +24,30 @@ Q_FA = units.lpm_to_m3s(1000.0)
 _STATIC = {}
 
 
-def _static(spec, system, n_cells=100):
-    """``(rho_a at rest, F_a at 1000 l/min)`` of the high-fidelity well at its start level, computed once."""
+def static_numbers(spec, system, n_cells=100):
+    """The high-fidelity well at its start level, computed once per well, system and grid.
+
+    Returns a dict: ``rho_rest`` (mean mud density at rest, kg/m^3), ``friction``
+    (friction at 1000 l/min, Pa) and ``bhp_rest`` (BHP at rest, Pa).
+    """
     key = (spec.key(), system, n_cells)
     if key not in _STATIC:
         from mpdlib.plant.wellsim.simulator import WellSimulator
-        sim = WellSimulator(system, mud=spec.mud(system), config=spec.wellsim_config(), n_cells=n_cells,
-                            h0=spec.level(system))
+        sim = WellSimulator(system, **spec.wellsim_kwargs(system), n_cells=n_cells, h0=spec.level(system))
         rho_rest = float(sim.outputs()["rho_a"])       # the constructor starts at rest
-        _STATIC[key] = (rho_rest, float(sim.friction_curve([0.0, Q_FA])["friction"][1] / Q_FA))
+        c = sim.friction_curve([0.0, Q_FA])
+        _STATIC[key] = {"rho_rest": rho_rest, "friction": float(c["friction"][1]), "bhp_rest": float(c["bhp"][0])}
     return _STATIC[key]
 
 
 def linear_friction(spec, system, n_cells=100):
     """The well's linear friction factor at 1000 l/min and its start level, Pa/(m^3/s) (module docstring)."""
-    return _static(spec, system, n_cells)[1]
+    return static_numbers(spec, system, n_cells)["friction"] / Q_FA
 
 
 def mean_density(spec, system, n_cells=100):
     """The mean mud density in the well's annulus and riser at rest, kg/m^3 (module docstring)."""
-    return _static(spec, system, n_cells)[0]
+    return static_numbers(spec, system, n_cells)["rho_rest"]
 
 
 def initial_estimate(spec, system, p_out0=None, design_model=None, h=None, rho=None, fa=None):

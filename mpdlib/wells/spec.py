@@ -194,6 +194,10 @@ class WellSpec(Schema):
                              extraction_pump=spec, fill_pump=spec, p0=_W.p0, rho_w=self.riser_fluid_density_kgm3,
                              g=_W.g)
 
+    def wellsim_kwargs(self, system, q_max_lpm=None):
+        """``mud`` and ``config`` of the high-fidelity well of ``system`` (for ``WellSimulator`` and ``friction_curve``)."""
+        return {"mud": self.mud(system), "config": self.wellsim_config(q_max_lpm)}
+
     def mud(self, system):
         """The mud of ``system``: density, compressibility and Herschel–Bulkley rheology (SI)."""
         self.check_system(system)
