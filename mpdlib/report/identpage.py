@@ -153,9 +153,41 @@ def ratio(sweep, plants, target_rel):
 
 
 # --------------------------------------------------------------------------- numbers in the text, metrics file
-def glue(**values):
-    """Glue each value under its name for ``{glue:text}`` roles (numpy scalars as Python numbers), not displayed."""
-    from myst_nb import glue as _glue
+def _yes(rel, target_rel):
+    return "**yes**" if rel <= target_rel else "**no**"
 
-    for name, v in values.items():
-        _glue(name, v.item() if isinstance(v, np.generic) else v, display=False)
+
+def final_rows(mc):
+    """Rows of the bound-against-EKF table: telemetry, CRLB (true plant, EKF's walks), EKF σ, RMS and mean error."""
+    return [[TEL_LABEL[k], f["crlb_plant_bar"], f["crlb_ekf_noise_bar"], f["ekf_std_bar"], f["mc_rms_bar"],
+             f["mc_mean_bar"]] for k, f in mc["final"].items()]
+
+
+def case_rows(cases, target_rel):
+    """Rows of the designs table: name, then σ, relative σ and whether it meets the target, for both telemetries."""
+    tc, td = cases["table"]["continuous"], cases["table"]["delayed"]
+    return [[name, f"{sc:.3g}", f"{100 * rc:.2f} %", _yes(rc, target_rel), f"{sd:.3g}", f"{100 * rd:.2f} %",
+             _yes(rd, target_rel)] for name, (sc, rc, _), (sd, rd, _) in zip(cases["names"], tc, td)]
+
+
+def friction_model_rows(models, F_ref_bar):
+    """Rows of the friction-models table: σ of F(1000) in bar and % of ``F_ref_bar`` and of F(1000) − F(0)."""
+    return [[f, a["continuous_F1000_bar"], 100 * a["continuous_F1000_bar"] / F_ref_bar, a["continuous_increment_bar"],
+             a["delayed_F1000_bar"], 100 * a["delayed_F1000_bar"] / F_ref_bar, a["delayed_increment_bar"]]
+            for f, a in models.items()]
+
+
+def ratio_texts(ratio, plant_ratio, high_flow_rel):
+    """The sentences on the friction ratio the constant design needs and on the thesis's 20x high-flow case."""
+    from mpdlib.analysis.identsweeps import CONSTANT
+    nq, rc = ratio["needed_pct"][CONSTANT, "continuous"], ratio["rel"][CONSTANT, "continuous"]
+    nq_txt = (f"It meets the target only from a ratio of {nq:.3g} %, {nq / (100 * plant_ratio):.0f}× the design "
+              f"plant's." if np.isfinite(nq) else
+              f"It stays above the target over the whole range swept ({100 * rc.min():.1f} % at the largest).")
+    hf = high_flow_rel
+    hf_txt = "" if hf is None else (
+        f" The thesis's section 6.2 scales every flow by 20. That raises the friction 20× and the flow changes 20×, "
+        f"and the bound falls to {100 * hf['continuous']:.3f} % (continuous) and {100 * hf['delayed']:.3f} % "
+        f"(delayed). Both factors, not the larger friction alone, make that case converge.")
+    return nq_txt, hf_txt
+

@@ -1,0 +1,57 @@
+"""Page helpers of mpdlib.report: glue, the well-model's pump-stop sentences, the identifiability tables."""
+
+import numpy as np
+import pytest
+
+from mpdlib.analysis.identsweeps import CONSTANT
+from mpdlib.report import glue as G
+from mpdlib.report import identpage as page
+from mpdlib.report.wellpage import pump_stop_sentences
+
+
+@pytest.fixture
+def glued(monkeypatch):
+    import myst_nb
+    got = {}
+    monkeypatch.setattr(myst_nb, "glue", lambda name, v, display=True: got.__setitem__(name, (v, display)))
+    return got
+
+
+def test_glue_tree_names_nested_values_and_skips_metrics_and_arrays(glued):
+    G.glue_tree("p", {"a": np.float64(1.5), "b": {"c": "x", "metrics": {"m": 1}}, "arr": np.zeros(2), "n": 3})
+    assert glued == {"p.a": (1.5, False), "p.b.c": ("x", False), "p.n": (3, False)}
+    assert type(glued["p.a"][0]) is float                      # numpy scalars as Python numbers
+    G.glue(x=np.int64(2))
+    assert glued["x"] == (2, False)
+    G.glue_table("t", ["h"], [[1.23456]], nd=2)
+    assert glued["t"][0].data == "| h |\n|---|\n| 1.2 |"      # nd significant digits
+
+
+def _stop(min_bar, after_bar):
+    return {"standpipe_min_bar": min_bar, "bhp_after_bar": after_bar}
+
+
+def test_pump_stop_sentences_follow_the_numbers():
+    s = pump_stop_sentences({"agr": _stop(-1.0, 1e-4), "ors": _stop(5.0, -2e-3)}, 3000.0, 1800.0, 1.013)
+    assert "below the rig pressure" in s["tail"] and "back at its value before the stop" in s["tail"]
+    assert s["limit"] == ", -1.0 and 5.0 bar during the pump stop"
+    s = pump_stop_sentences({"agr": _stop(2.0, 0.5), "ors": _stop(5.0, 0.0)}, 3000.0, 1800.0, 1.013)
+    assert "still falling" in s["tail"] and "1200 s after the restart command" in s["tail"] and "+0.500" in s["tail"]
+    assert s["limit"] == ""
+
+
+def test_identifiability_rows_by_hand():
+    cases = {"names": ["a", "b"], "table": {"continuous": [(0.5, 0.05, None), (2.0, 0.2, None)],
+                                            "delayed": [(1.0, 0.1, None), (3.0, 0.3, None)]}}
+    assert page.case_rows(cases, 0.1) == [["a", "0.5", "5.00 %", "**yes**", "1", "10.00 %", "**yes**"],
+                                          ["b", "2", "20.00 %", "**no**", "3", "30.00 %", "**no**"]]
+    models = {"linear": {"continuous_F1000_bar": 0.5, "continuous_increment_bar": 0.4, "delayed_F1000_bar": 1.0,
+                         "delayed_increment_bar": 0.9}}
+    assert page.friction_model_rows(models, 5.0) == [["linear", 0.5, 10.0, 0.4, 1.0, 20.0, 0.9]]
+    ratio = {"needed_pct": {(CONSTANT, "continuous"): float("nan")},
+             "rel": {(CONSTANT, "continuous"): np.array([0.5, 0.3])}}
+    nq, hf = page.ratio_texts(ratio, 0.004, None)
+    assert "stays above the target" in nq and "30.0 %" in nq and hf == ""
+    ratio["needed_pct"][(CONSTANT, "continuous")] = 2.0
+    nq, hf = page.ratio_texts(ratio, 0.004, {"continuous": 0.001, "delayed": 0.002})
+    assert "from a ratio of 2 %, 5× the design plant's" in nq and "0.100 % (continuous)" in hf
