@@ -258,8 +258,8 @@ def test_default_constants():
     assert ANNULUS_INERTIA == pytest.approx(1.1593e5, rel=1e-4)
     assert DEFAULT_BETA == 2.0e9
     assert cmodel("agr").tau == pytest.approx(STRING_VOLUME * R_EFF["agr"] / 2.0e9, rel=1e-15)
-    assert round(default_tau("agr"), 1) == 30.8 and round(default_tau("ors"), 1) == 24.6
-    assert round(default_tau("agr", 2.2e9), 1) == 28.0 and round(default_tau("ors", 1.9e9), 1) == 25.9
+    assert round(default_tau("agr"), 1) == 31.4 and round(default_tau("ors"), 1) == 25.1
+    assert round(default_tau("agr", 2.2e9), 1) == 28.5 and round(default_tau("ors", 1.9e9), 1) == 26.5
 
 
 @pytest.mark.parametrize("system", ["agr", "ors"])

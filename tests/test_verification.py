@@ -170,9 +170,14 @@ def test_timestep_difference_is_first_order():
 def test_zero_flow_yield_limit_by_hand():
     z = transient.zero_flow_check("agr", 20, 1000.0)
     # annulus sections (L, D_h): 3350 m x 0.1756, 3520 m x 0.1715, 200 m x 0.108; tau_y = 1 Pa, n = 0.75
-    hand = 4 * 1.5 ** 0.75 * 1.0 * (3350 / 0.1756 + 3520 / 0.1715 + 200 / 0.108) / 1e5
+    hand = 4 * 1.0 * (3350 / 0.1756 + 3520 / 0.1715 + 200 / 0.108) / 1e5       # force balance
     assert z["yield_limit_bar"] == pytest.approx(hand, rel=1e-12)
-    assert 0.9 * z["yield_limit_bar"] < z["friction_5_bar"] < z["friction_ref_bar"]
+    assert z["api_limit_bar"] == pytest.approx(1.5 ** 0.75 * hand, rel=1e-12)   # API keeps (3/2)^n at rest
+    # the simulator's annulus capacity is the force balance (its half-cell split differs only in rounding)
+    assert z["capacity_bar"] == pytest.approx(hand, rel=1e-9)
+    # the friction at 0.001 l/min is the capacity, plus the compression of the annulus by it (~3 %)
+    assert z["capacity_bar"] < z["friction_0plus_bar"] < 1.04 * z["capacity_bar"]
+    assert z["friction_0plus_bar"] < z["friction_5_bar"] < z["friction_ref_bar"]
     assert z["friction_0"] == 0.0 and z["bhp_drift_bar"] < 1e-8
     with pytest.raises(ValueError, match="q_ref_lpm"):
         transient.zero_flow_check("agr", 20, 0.0)

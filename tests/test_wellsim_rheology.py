@@ -148,30 +148,96 @@ def test_evaluation_form_equals_textbook_form():
 
 
 def test_zero_flow_zero_friction_and_yield_jump():
+    """API RP 13D: 0 at rest, and its own (3/2)^n or (4/3)^n yield jump at the first flow."""
     rho, D, ty, K, n = 1850.0, 0.2, 5.0, 1.0, 0.6
     for alpha in (0, 1):
         assert r.pressure_gradient(0.0, rho, D, alpha, ty, K, n) == 0.0
         jump = 4 * ((4 - alpha) / (3 - alpha)) ** n * ty / D
         assert r.pressure_gradient(1e-9, rho, D, alpha, ty, K, n) == pytest.approx(jump, rel=1e-4)
         assert r.pressure_gradient(-1e-9, rho, D, alpha, ty, K, n) == pytest.approx(-jump, rel=1e-4)
-        # the regularised form: 0 at rest, the API value beyond ~10 q_eps
-        A = 0.05
-        assert r.regularised_pressure_gradient(0.0, A, rho, D, alpha, ty, K, n, 1e-5) == 0.0
-        q = 2e-4
-        assert r.regularised_pressure_gradient(q, A, rho, D, alpha, ty, K, n, 1e-5) == pytest.approx(
-            r.pressure_gradient(q / A, rho, D, alpha, ty, K, n), rel=5e-3)
+        # the exact law reaches the force balance 4 tau_y / D_h at rest
+        assert r.exact_pressure_gradient_magnitude(0.0, rho, D, alpha, ty, K, n) == pytest.approx(4 * ty / D, rel=1e-12)
+        assert r.exact_pressure_gradient_magnitude(1e-9, rho, D, alpha, ty, K, n) == pytest.approx(4 * ty / D, rel=1e-3)
 
 
-def test_segment_friction_equals_regularised_gradient():
+def _slot_speed(tau_w, tau_y, K, n, D_h):
+    """Narrow-slot HB mean speed by numerical quadrature of the shear rate (independent of the closed form)."""
+    from scipy.integrate import quad
+    H = D_h / 2
+    xi = tau_y / tau_w
+    # V = (2/H) int_0^{H/2} y gamma(y) dy, tau(y) = tau_w y / (H/2)
+    f = lambda y: y * max(tau_w * y / (H / 2) - tau_y, 0.0) ** (1 / n) / K ** (1 / n)
+    return 2 / H * quad(f, xi * H / 2, H / 2, epsabs=0, epsrel=1e-13, limit=200)[0]
+
+
+def _pipe_speed(tau_w, tau_y, K, n, D):
+    """HB pipe mean speed by quadrature: ``V = (1/R^2) int_0^R r^2 gamma(r) dr``."""
+    from scipy.integrate import quad
+    R = D / 2
+    f = lambda x: x * x * max(tau_w * x / R - tau_y, 0.0) ** (1 / n) / K ** (1 / n)
+    return quad(f, tau_y / tau_w * R, R, epsabs=0, epsrel=1e-13, limit=200)[0] / R ** 2
+
+
+@pytest.mark.parametrize("alpha", [0, 1])
+@pytest.mark.parametrize("tau_y, K, n", [(5.0, 0.9, 0.6), (1.0, 0.2, 0.75), (6.0, 0.03, 1.0), (10.0, 2.0, 0.4)])
+def test_exact_laminar_law_against_quadrature(alpha, tau_y, K, n):
+    """The tabulated exact wall stress against the flow integral done by quadrature, xi from 0.05 to 0.99."""
+    D = 0.15
+    law = r.ExactLaminar(n, alpha)
+    speed = _pipe_speed if alpha == 0 else _slot_speed
+    for xi in (0.05, 0.2, 0.5, 0.8, 0.95, 0.99):
+        tau_w = tau_y / xi
+        V = speed(tau_w, tau_y, K, n, D)
+        tau_N = K * r.wall_shear_rate(V, D, r.geometry_factor(n, alpha)) ** n
+        assert law.wall_stress(tau_N, tau_y) == pytest.approx(tau_w, rel=1e-6)
+    # tau_y = 0: the power law, where API RP 13D is exact
+    assert law.wall_stress(3.7, 0.0) == pytest.approx(3.7, rel=1e-12)
+
+
+def test_exact_law_is_below_api_at_low_flow_and_meets_it_at_high_flow():
+    """API's additive form overstates the laminar wall stress near rest ((3/2)^n for the slot)."""
+    ty, K, n, D = 5.0, 0.9, 0.6, 0.17
+    law = r.ExactLaminar(n, 1)
+    for V, lo, hi in ((1e-9, 1.27, 1.5 ** 0.6), (1.0, 0.97, 1.0), (0.1, 1.0, 1.02)):
+        tN = K * r.wall_shear_rate(V, D, r.geometry_factor(n, 1)) ** n
+        ratio = (r.yield_factor(n, 1) * ty + tN) / law.wall_stress(tN, ty)
+        assert lo < ratio < hi
+
+
+@pytest.mark.parametrize("law", ["exact", "api"])
+def test_segment_friction_splits_into_capacity_and_viscous(law):
     L = np.array([10.0, 35.0, 70.0])
     A = np.array([0.0116, 0.0628, 0.0436])
     Dh = np.array([0.1214, 0.1756, 0.108])
     al = np.array([0.0, 1.0, 1.0])
-    seg = r.SegmentFriction(L, A, Dh, al, 4.0, 0.9, 0.65, 1.6e-5)
-    for q in (-0.03, -1e-5, 0.0, 2e-6, 1e-3, 0.0167, 0.033):
-        rho = np.array([1800.0, 1850.0, 1900.0])
-        ref = L * r.regularised_pressure_gradient(q, A, rho, Dh, al, 4.0, 0.9, 0.65, 1.6e-5)
-        assert np.allclose(seg.loss(np.full(3, q), rho), ref, rtol=1e-12, atol=0.0)
+    ty, K, n = 4.0, 0.9, 0.65
+    seg = r.SegmentFriction(L, A, Dh, al, ty, K, n, 1.6e-5, law=law)
+    c = np.ones(3) if law == "exact" else r.yield_factor(n, al)
+    assert np.allclose(seg.capacity, 4 * L * c * ty / Dh, rtol=1e-14)
+    rho = np.array([1800.0, 1850.0, 1900.0])
+    for q in (-0.03, 1e-3, 0.0167, 0.033):          # above q_eps: the whole API/exact gradient
+        grad = (r.pressure_gradient_magnitude if law == "api" else r.exact_pressure_gradient_magnitude)(
+            q / A, rho, Dh, al, ty, K, n) if law == "api" else np.array(
+            [r.exact_pressure_gradient_magnitude(q / A[i], rho[i], Dh[i], al[i], ty, K, n) for i in range(3)])
+        assert np.allclose(seg.loss(np.full(3, q), rho), np.sign(q) * L * grad, rtol=1e-9)
+    assert np.all(seg.loss(np.zeros(3), rho) == 0.0)
+    # below q_eps the viscous part goes linearly to zero; it is odd in q
+    v1, v2 = seg.viscous(np.full(3, 4e-6), rho), seg.viscous(np.full(3, 8e-6), rho)
+    assert np.allclose(v2, 2 * v1, rtol=1e-12) and np.all(v1 > 0)
+    assert np.allclose(seg.viscous(np.full(3, -8e-6), rho), -v2, rtol=1e-14)
+
+
+@pytest.mark.parametrize("tau_y, K, n", [(0.0, 0.05, 1.0), (0.0, 0.8, 0.6), (3.0, 0.02, 1.0), (0.0, 5.0, 0.4)])
+def test_any_mud_friction_is_finite_at_rest(tau_y, K, n):
+    """Newtonian, power-law and Bingham muds: finite everywhere, exactly 0 at rest (no 0/0)."""
+    seg = r.SegmentFriction(np.array([100.0, 100.0]), np.array([0.0116, 0.06]), np.array([0.1214, 0.17]),
+                            np.array([0.0, 1.0]), tau_y, K, n, 1.6e-5)
+    rho = np.full(2, 1500.0)
+    for q in (0.0, 1e-12, 1e-6, 1e-3, 0.05):
+        f = seg.loss(np.full(2, q), rho)
+        assert np.all(np.isfinite(f)) and np.all(f >= 0.0)
+    assert np.all(seg.loss(np.zeros(2), rho) == 0.0)
+    assert r.exact_pressure_gradient_magnitude(0.0, 1500.0, 0.17, 1, tau_y, K, n) == 4 * tau_y / 0.17
 
 
 def test_nozzle_loss():

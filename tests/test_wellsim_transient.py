@@ -158,4 +158,5 @@ def test_pressure_profile_shape():
     zs, ps = prof["z_string"], prof["p_string"]
     assert zs[0] == 0.0 and zs[-1] == sim.d and ps[0] == o["p_standpipe"]
     # with flow, the string above the nozzles is above BHP by the bit loss (about 20 bar here)
-    assert 15e5 < ps[-1] - o["bhp"] < 25e5
+    dsv = sim.hyd.crack + sim.config.string.dsv_open_loss * (Q / (1000 / 60000)) ** 2   # the open DSV
+    assert 15e5 < ps[-1] - o["bhp"] - dsv < 25e5

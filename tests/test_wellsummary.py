@@ -64,7 +64,10 @@ def test_circulation_pressures_against_the_api_friction(agr_profiles):
     assert c["annulus_friction_bar"] == pytest.approx(api / 1e5, rel=0.05)
     assert 30.0 < c["string_friction_bar"] < 80.0
     assert c["standpipe_bar"] - c["standpipe_rest_bar"] == pytest.approx(
-        c["nozzle_bar"] + c["annulus_friction_bar"] + c["string_friction_bar"], rel=1e-12)
+        c["nozzle_bar"] + c["annulus_friction_bar"] + c["string_friction_bar"] + c["dsv_bar"]
+        - agr_profiles["dsv_crack"] / 1e5, rel=1e-12)
+    # the open DSV: its cracking pressure plus 1 bar at 1000 l/min
+    assert c["dsv_bar"] == pytest.approx(agr_profiles["dsv_crack"] / 1e5 + (Q / (1000 / 60000)) ** 2, rel=1e-12)
 
 
 def test_calibration_summary_targets_by_hand():

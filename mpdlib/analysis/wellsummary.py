@@ -17,6 +17,7 @@ from dataclasses import dataclass, fields
 
 from mpdlib.plant.wellsim import WellSimConfig, WellSimulator
 from mpdlib.plant.wellsim.calibration import BHP_TARGET, FA_TARGET, Q_REF, calibration_report
+from mpdlib.plant.wellsim.stringend import DSV_Q_REF
 from mpdlib.plant.wellsim.config import SYSTEMS, THESIS_LEVEL, check_system
 from mpdlib.units import m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_real
@@ -109,8 +110,9 @@ def steady_profiles(system, n_cells, q, h=None):
     profile = sim.pressure_profile()
     ns, m = sim.grid.n_string, sim.mud
     z, p, T = sim.grid.z_cell[ns:], sim.p[ns:].copy(), sim.hyd.T_cell[ns:].copy()
+    dsv = sim.hyd.crack + sim.config.string.dsv_open_loss * (q / DSV_Q_REF) ** 2 if sim.hyd.dsv else 0.0
     return {"static": static, "steady": steady, "profile_rest": profile_rest, "profile": profile,
-            "z": z, "p": p, "T": T, "compression_pct": (p - m.p_ref) / m.beta * 100,
+            "dsv_loss": dsv, "dsv_crack": sim.hyd.crack if sim.hyd.dsv else 0.0, "z": z, "p": p, "T": T, "compression_pct": (p - m.p_ref) / m.beta * 100,
             "thermal_pct": -m.alpha * (T - m.T_ref) * 100, "mud": m, "system": system, "h": h}
 
 
@@ -123,16 +125,18 @@ def circulation_pressures(profiles):
         ``standpipe_bar`` and ``standpipe_rest_bar`` (string top with flow and at rest),
         ``bit_inside_bar`` (inside the string above the nozzles), ``bhp_bar``,
         ``annulus_friction_bar`` (BHP with flow minus at rest), ``nozzle_bar`` (bit
+        nozzles), ``dsv_bar`` (the open drill-string valve: cracking pressure and open-flow
         loss) and ``string_friction_bar``: the rise of the standpipe pressure minus
-        the nozzle loss and the annulus friction.
+        the nozzle and valve losses and the annulus friction, plus what the valve held at rest.
     """
     p1, p0 = profiles["profile"], profiles["profile_rest"]
     r = dict(standpipe_bar=pa_to_bar(p1["p_string"][0]), bit_inside_bar=pa_to_bar(p1["p_string"][-1]),
              bhp_bar=pa_to_bar(p1["p_annulus"][0]), standpipe_rest_bar=pa_to_bar(p0["p_string"][0]),
              annulus_friction_bar=pa_to_bar(p1["p_annulus"][0] - p0["p_annulus"][0]))
-    r["nozzle_bar"] = r["bit_inside_bar"] - r["bhp_bar"]
-    r["string_friction_bar"] = ((r["standpipe_bar"] - r["standpipe_rest_bar"]) - r["nozzle_bar"]
-                                - r["annulus_friction_bar"])
+    r["dsv_bar"] = pa_to_bar(profiles["dsv_loss"])
+    r["nozzle_bar"] = r["bit_inside_bar"] - r["bhp_bar"] - r["dsv_bar"]
+    r["string_friction_bar"] = ((r["standpipe_bar"] - r["standpipe_rest_bar"]) - r["nozzle_bar"] - r["dsv_bar"]
+                                - r["annulus_friction_bar"] + pa_to_bar(profiles["dsv_crack"]))
     return r
 
 

@@ -80,12 +80,13 @@ For a uniform string with lumped bit and annulus,
 Its default uses ``V_s`` = :data:`STRING_VOLUME` (105.2 m^3: 9020 m of
 0.1214 m ID pipe plus 200 m of 0.0714 m ID collars) and ``R_eff`` =
 :data:`R_EFF` at 1000 l/min. ``R_EFF`` was taken from the steady hydraulics
-of the default well in :mod:`mpdlib.plant.wellsim` (API RP 13D; on a rig, from the
-standpipe and bit pressure-loss curves). That gives 28.0 s (AGR, beta
-2.2 GPa) and 25.9 s (ORS, 1.9 GPa); the tests check these against the
+of the default well in :mod:`mpdlib.plant.wellsim` (exact laminar Herschel–Bulkley
+law, API RP 13D blend, and the open drill-string valve's loss; on a rig, from the
+standpipe and bit pressure-loss curves). That gives 28.5 s (AGR, beta
+2.2 GPa) and 26.5 s (ORS, 1.9 GPa); the tests check these against the
 first moment of the simulated bit-flow step response. With the default
-beta = 2.0 GPa the defaults are 30.8 s and 24.6 s. ``tau`` depends on the flow:
-the same sums give 11.8 / 36.7 s (AGR) and 16.4 / 47.1 s (ORS) at
+beta = 2.0 GPa the defaults are 31.4 s and 25.1 s. ``tau`` depends on the flow:
+the same sums give 12.1 / 37.5 s (AGR) and 16.8 / 48.1 s (ORS) at
 500 / 1500 l/min. The model keeps one constant value.
 
 Consequences in the model. Friction in the BHP acts at ``q_bit``. The level
@@ -159,7 +160,7 @@ ANNULUS_INERTIA = 3350.0 / (math.pi / 4.0 * (0.3153 ** 2 - 0.1397 ** 2)) \
     + 200.0 / (math.pi / 4.0 * (0.3112 ** 2 - 0.2032 ** 2))
 """``int dz/A`` over the default well annulus (casing, open hole, collars), 1/m (1.159e5)."""
 
-R_EFF = {"agr": 5.861e8, "ors": 4.673e8}
+R_EFF = {"agr": 5.968e8, "ors": 4.780e8}
 """Volume-weighted pressure-flow slope ``int (dp/dq) dV / V_s`` of the string at 1000 l/min, Pa/(m^3/s).
 
 From the steady pressure profiles of the default :mod:`mpdlib.plant.wellsim` well with

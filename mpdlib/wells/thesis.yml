@@ -29,7 +29,7 @@ nozzle_cd: 0.95
 riser_fluid_density_kgm3: 1000.0
 mud_density_kgm3: {agr: 1821.66, ors: 1854.43}
 mud_tau_y_pa: {agr: 1.0, ors: 5.0}
-mud_k_pasn: {agr: 0.19746, ors: 0.92646}
+mud_k_pasn: {agr: 0.19527, ors: 0.9082}
 mud_n: {agr: 0.75, ors: 0.6}
 mud_bulk_modulus_pa: {agr: 2.2e9, ors: 1.9e9}      # water-based / oil-based
 mud_expansion_per_k: {agr: 4.0e-4, ors: 7.0e-4}

@@ -73,6 +73,27 @@ def ode_pressure(sim, z_eval, h=None):
     return out
 
 
+def ode_string_pressure(sim, z_eval, p_bit):
+    """Reference pressure (Pa) inside a full string at rest, from ``p_bit`` at the bit up to ``z_eval``.
+
+    ``dp/dz = g rho(p, T(z))`` integrated upwards from ``p(d) = p_bit``: the string's own
+    column, which a drill-string valve holding ``dp`` puts ``dp`` above the annulus at the bit.
+    """
+    mud, g, temp = sim.mud, sim.config.g, sim.config.temperature
+    z_eval = np.atleast_1d(np.asarray(z_eval, dtype=float))
+    rhs = lambda z, p: [g * mud.density(p[0], temp.at(z))]
+    nodes = sorted({0.0, temp.seabed_depth, sim.d}, reverse=True)
+    sols, p = [], p_bit
+    for z_from, z_to in zip(nodes[:-1], nodes[1:]):
+        sol = solve_ivp(rhs, (z_from, z_to), [p], method="DOP853", rtol=RTOL, atol=1e-6, dense_output=True)
+        sols.append((z_to, z_from, sol.sol))
+        p = sol.y[0, -1]
+    out = np.empty(len(z_eval))
+    for i, z in enumerate(z_eval):
+        out[i] = next(f(z)[0] for lo, hi, f in sols if lo - 1e-9 <= z <= hi + 1e-9)
+    return out
+
+
 def static_column_errors(sim, h):
     """Set ``sim`` to rest at level ``h`` and compare it with :func:`ode_pressure`.
 
@@ -86,13 +107,20 @@ def static_column_errors(sim, h):
         ``static_vs_ode_max_err_<system>_bar``. The simulator is left at rest.
     """
     o = sim.steady_state(0.0, 0.0, 0.0, h=h)
-    ref = ode_pressure(sim, np.concatenate([[sim.h_r, sim.d, 0.0], sim.grid.z_cell]))
+    ns = sim.grid.n_string
+    ref = ode_pressure(sim, np.concatenate([[sim.h_r, sim.d], sim.grid.z_cell[ns:]]))
+    # the string: its own column from the bit, above BHP by what a DSV holds at rest
+    held = sim.hyd.crack if sim.hyd.dsv else 0.0
+    ref_s = ode_string_pressure(sim, np.concatenate([[0.0], sim.grid.z_cell[:ns]]), ref[1] + held)
+    full = sim.grid.z_cell[:ns] > sim.drained_length()
     prof = sim.pressure_profile()
     za = prof["z_annulus"]
     mud_part = za >= sim.h_r - sim.h - 1e-9
     ref_prof = ode_pressure(sim, za[mud_part])
-    e = dict(p_out=abs(o["p_out"] - ref[0]), bhp=abs(o["bhp"] - ref[1]), standpipe=abs(o["p_standpipe"] - ref[2]),
-             cells=np.max(np.abs(sim.p - ref[3:])), riser=np.max(np.abs(prof["p_annulus"][mud_part] - ref_prof)))
+    e = dict(p_out=abs(o["p_out"] - ref[0]), bhp=abs(o["bhp"] - ref[1]),
+             standpipe=abs(o["p_standpipe"] - max(sim.hyd.p_gas, ref_s[0])),
+             cells=max(np.max(np.abs(sim.p[ns:] - ref[2:])), np.max(np.abs(sim.p[:ns][full] - ref_s[1:][full]))),
+             riser=np.max(np.abs(prof["p_annulus"][mud_part] - ref_prof)))
     errors = {k: float(v) for k, v in e.items()}
     return {"errors": errors, "bhp": float(o["bhp"]),
             "metrics": {f"static_vs_ode_max_err_{sim.system}_bar": max(pa_to_bar(v) for v in errors.values())}}

@@ -160,8 +160,10 @@ def zero_flow_check(system, n_cells, q_ref_lpm):
         ``friction_80_bar``, ``friction_ref_bar`` (at 5, 80 and ``q_ref_lpm`` l/min),
         ``bhp_drift_bar`` and ``level_drift`` (m) over ten 1 s steps at rest,
         ``gradient_at_rest`` (the API gradient at V = 0, Pa/m), ``yield_limit_bar``:
-        the pure yield-stress friction ``sum 4 ((4-d)/(3-d))^n tau_y L / D_h`` over the
-        annulus (d = 1), and ``metrics``.
+        the force-balance limit ``sum 4 tau_y L / D_h`` over the annulus, ``api_limit_bar``:
+        API RP 13D's zero-flow value ``sum 4 (3/2)^n tau_y L / D_h``, ``friction_0plus_bar``
+        (the friction at 0.001 l/min), ``capacity_bar`` (the simulator's yield capacity of
+        the annulus, bit half cell included), and ``metrics``.
     """
     system = check_system(system)
     check_positive("q_ref_lpm", q_ref_lpm, "l/min")
@@ -171,13 +173,18 @@ def zero_flow_check(system, n_cells, q_ref_lpm):
     c = sim.friction_curve(lpm_to_m3s(np.array([0.0, 5.0, 80.0, q_ref_lpm])))
     for _ in range(10):
         o2 = sim.step(1.0, 0.0, 0.0)
-    yield_limit = sum((z2 - z1) * 4 * rh.yield_factor(mud.n, 1) * mud.tau_y / Dh
-                      for z1, z2, _, Dh in geo.annulus_sections())
+    yield_limit = sum((z2 - z1) * 4 * mud.tau_y / Dh for z1, z2, _, Dh in geo.annulus_sections())
+    api_limit = sum((z2 - z1) * 4 * rh.yield_factor(mud.n, 1) * mud.tau_y / Dh
+                    for z1, z2, _, Dh in geo.annulus_sections())
+    ns = sim.grid.n_string
+    c0 = sim.friction_curve(lpm_to_m3s(np.array([0.0, 1e-3])))
     r = dict(friction_0=float(c["friction"][0]), friction_5_bar=pa_to_bar(c["friction"][1]),
              friction_80_bar=pa_to_bar(c["friction"][2]), friction_ref_bar=pa_to_bar(c["friction"][3]),
+             friction_0plus_bar=pa_to_bar(c0["friction"][1]),
+             capacity_bar=pa_to_bar(sim.hyd.C[ns:].sum() + sim.hyd._end_cap[sim.hyd._end_idx == 2].sum()),
              bhp_drift_bar=pa_to_bar(abs(o2["bhp"] - o["bhp"])), level_drift=abs(o2["h"] - o["h"]),
              gradient_at_rest=float(rh.pressure_gradient(0.0, 1800.0, 0.17, 1, mud.tau_y, mud.K, mud.n)),
-             yield_limit_bar=pa_to_bar(yield_limit))
+             yield_limit_bar=pa_to_bar(yield_limit), api_limit_bar=pa_to_bar(api_limit))
     r["metrics"] = {f"friction_at_zero_flow_{system}_bar": pa_to_bar(r["friction_0"]),
                     f"static_bhp_drift_10s_{system}_bar": float(r["bhp_drift_bar"])}
     return r

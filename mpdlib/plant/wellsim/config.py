@@ -20,6 +20,8 @@ from mpdlib.units import lpm_to_m3s
 from mpdlib.validate import check_choice, check_int, check_positive, check_real, reject_unknown
 from mpdlib.plant.wellsim.fluid import TemperatureProfile
 from mpdlib.plant.wellsim.geometry import WellGeometry
+from mpdlib.plant.wellsim.rheology import LAMINAR_LAWS
+from mpdlib.plant.wellsim.stringend import StringEnd
 
 SYSTEMS = ("agr", "ors")
 
@@ -78,11 +80,18 @@ class WellSimConfig:
     g : float
         Gravity, m/s^2 (9.81).
     q_eps : float
-        Width of the smooth sign that regularises the yield-stress jump of the
-        friction at zero flow (m^3/s); default 1 l/min, so the friction is within
-        0.5 % of the API RP 13D value above 10 l/min.
+        Flow below which the viscous part of the friction is continued linearly to
+        zero (m^3/s; default 1 l/min). The yield stress is not smoothed: it is
+        static friction (:mod:`mpdlib.plant.wellsim.hydraulics`), so this width only
+        shapes the last creep to rest.
     substeps : int
         Implicit-Euler substeps per call of ``step``.
+    string : StringEnd
+        Drill-string valve, gas above a drained string, gel
+        (:mod:`mpdlib.plant.wellsim.stringend`); default a DSV of automatic size.
+    laminar : {"exact", "api"}
+        Laminar wall-stress law: the exact Herschel–Bulkley solution (default) or
+        API RP 13D's additive approximation (:mod:`mpdlib.plant.wellsim.rheology`).
     """
 
     geometry: WellGeometry = field(default_factory=WellGeometry)
@@ -95,10 +104,13 @@ class WellSimConfig:
     g: float = 9.81
     q_eps: float = lpm_to_m3s(1.0)
     substeps: int = 1
+    string: StringEnd = field(default_factory=StringEnd)
+    laminar: str = "exact"
 
     def __post_init__(self):
         for name, cls in (("geometry", WellGeometry), ("temperature", TemperatureProfile),
-                          ("main_pump", PumpSpec), ("extraction_pump", PumpSpec), ("fill_pump", PumpSpec)):
+                          ("main_pump", PumpSpec), ("extraction_pump", PumpSpec), ("fill_pump", PumpSpec),
+                          ("string", StringEnd)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name} = {getattr(self, name)!r} is not a {cls.__name__}")
         check_real("p0", self.p0, lo=0.0, hi=1.0e7, unit="Pa")
@@ -106,6 +118,7 @@ class WellSimConfig:
         check_positive("g", self.g, "m/s^2")
         check_real("q_eps", self.q_eps, lo=0.0, hi=lpm_to_m3s(50.0), lo_open=True, unit="m^3/s")
         check_int("substeps", self.substeps, lo=1, hi=1000)
+        check_choice("laminar", self.laminar, LAMINAR_LAWS)
 
     def with_(self, **kw):
         """Copy with fields replaced (validated again); unknown names are refused."""

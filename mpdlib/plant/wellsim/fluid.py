@@ -169,7 +169,7 @@ def agr_mud():
     F_a = 3.41e7 Pa/(m^3/s) (table 6.2), i.e. 5.68 bar of annulus friction.
     """
     return Mud(name="agr", rho_ref=1821.66, beta=2.2e9, alpha=4.0e-4,
-               tau_y=1.0, K=0.19746, n=0.75)
+               tau_y=1.0, K=0.19527, n=0.75)
 
 
 def ors_mud():
@@ -179,7 +179,7 @@ def ors_mud():
     F_a = 1.3e8 Pa/(m^3/s) (table 6.3), i.e. 21.7 bar of annulus friction.
     """
     return Mud(name="ors", rho_ref=1854.43, beta=1.9e9, alpha=7.0e-4,
-               tau_y=5.0, K=0.92646, n=0.6)
+               tau_y=5.0, K=0.9082, n=0.6)
 
 
 MUDS = {"agr": agr_mud, "ors": ors_mud}

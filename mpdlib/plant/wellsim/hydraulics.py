@@ -1,35 +1,62 @@
 """Transient hydraulics: the implicit-Euler residual, its banded Jacobian, and steady states.
 
-Unknowns on the grid of :mod:`mpdlib.plant.wellsim.grid` (``P`` volumes):
+Unknowns on the grid of :mod:`mpdlib.plant.wellsim.grid` (``P`` volumes): the
+string-top variable ``y``, the mass flow ``w_t`` into the string at the rig,
 pressures ``p_k`` at the cell centres, mass flows ``w_f`` (kg/s) on the faces,
-and the riser level ``h``. Ordered ``[p_0, w_0, p_1, w_1, ..., p_{P-1}, w_{P-1}, h]``
+and the riser level ``h``. Ordered ``[y, w_t, p_0, w_0, ..., p_{P-1}, w_{P-1}, h]``
 the Jacobian is tridiagonal.
 
 Equations (Kaasa et al. 2012 lumped hydraulics written for mass; REFERENCE §2),
 discretised with implicit (backward) Euler over a step ``dt``:
 
 * mass balance of volume ``k`` with the linearised density
-  ``m_k = V_k rho(p_k, T_k)``, i.e. ``(V_k/beta) rho_ref dp_k/dt = w_{k-1} - w_k``::
+  ``m_k = V_k rho(p_k, T_k)``::
 
-      (m_k(p_k) - m_k^old)/dt = w_{k-1} - w_k,        w_{-1} = rho_pit q_in
+      (m_k(p_k) - m_k^old)/dt = w_{k-1} - w_k,        w_{-1} = w_t
 
-* momentum balance of face ``f`` from node ``u`` to node ``d`` (``M dq/dt``
-  with ``M = rho L / A``, i.e. ``(L/A) dw/dt``)::
+* momentum balance of face ``f`` from node ``u`` to node ``d`` (``(L/A) dw/dt``),
+  with the driving pressure difference ``D_f = p_u - p_d + g int_u^d rho dz``::
 
-      I_f (w_f - w_f^old)/dt = p_u - p_d + g int_u^d rho dz - F_f(w_f)
+      I_f (w_f - w_f^old)/dt = D_f - F_f(w_f)
 
-  with ``F_f`` the Herschel–Bulkley friction over the face's segments
-  (:mod:`mpdlib.plant.wellsim.rheology`, regularised at zero flow) plus, on the bit
-  face, the nozzle loss; on the last face ``p_d = p_out(h)``. The hydrostatic
-  integral is taken over the two half cells, each with its node's density and
-  the static density gradient ``rho' = (rho_ref/beta) g rho - rho_ref alpha dT/dz``
-  (the linearised rho(p, T) along dp/dz = rho g): over a half cell from its
-  node at ``z_n`` to the face at ``z_f``, ``L = z_f - z_n``,
-  ``int rho dz = rho_n L + (rho_ref/beta) g rho_n L^2/2 - rho_ref alpha int (T - T_n) dz``,
-  the last integral exact for the piecewise-linear temperature (which has a
-  kink at the seabed). This is second-order accurate at
-  every face, including the bit and the riser bottom, and the end-point
-  reconstructions (BHP, standpipe) use the same half-cell integrals;
+  The friction ``F_f = sign(w) (C_f + F_v,f(|w|))`` is the Herschel–Bulkley
+  friction of the face's segments (:class:`~mpdlib.plant.wellsim.rheology.SegmentFriction`)
+  plus, on the bit face, the nozzle loss and, with a drill-string valve, the
+  valve's law. ``C_f`` is the yield capacity: at zero flow the face holds any
+  ``|D_f| <= C_f`` (static friction). The set-valued law is solved exactly in the
+  form ::
+
+      I_f w_f/dt + F_v,f(w_f) = S(D_f + I_f w_f^old/dt; C+_f, C-_f),
+      S(x; a, b) = max(x - a, 0) - max(-x - b, 0),
+
+  which is the momentum balance while the face slips and gives ``w_f = 0``
+  exactly while ``-C-_f <= D_f + I_f w_f^old/dt <= C+_f`` (it sticks); no
+  smoothing width enters the yield stress. ``C+ = C- = C`` for mud; on the bit
+  face a drill-string valve (DSV) adds its cracking pressure to ``C+`` and makes
+  ``C-`` infinite (a check valve). A face at rest holds up to its static
+  (gel) capacity. The half cell above the first node carries viscous friction
+  only: a closed top cannot pass flow, and with a yield stress there the
+  standpipe pressure at rest would be statically indeterminate. On the last face ``p_d = p_out(h)``. The hydrostatic integral
+  is taken over the two half cells, each with its node's density and the static
+  density gradient ``rho' = (rho_ref/beta) g rho - rho_ref alpha dT/dz``:
+  ``int rho dz = rho_n L + (rho_ref/beta) g rho_n L^2/2 - rho_ref alpha int (T - T_n) dz``
+  over a half cell of length ``L`` from its node (second-order at every face);
+
+* the string top. The rig end of the string is a face from the top boundary,
+  whose pressure is ``p_gas + y``, to the first cell. While ``y >= 0`` the
+  string is full and ``p_gas + y`` is the standpipe pressure; while ``y < 0`` the
+  mud has fallen below the rig (U-tubing, with vacuum at the vapour pressure or
+  air above it), ``p_gas + y`` is the pressure the drained length would exert if
+  it were full, and the drained mass ``-(A_s/g) min(y, 0)`` is the content of a
+  top compartment::
+
+      ((A_s/g) (min(y, 0) - min(y^old, 0)))/dt = w_in - w_t
+
+  so the pump first refills the drained length. The grid cells of the drained
+  length keep a virtual column whose weight is exactly ``-y`` (so its mass is
+  exactly the drained mass); their pressures are not physical and are reported
+  as ``p_gas``. The friction and inertia of that virtual column while it drains
+  are the model's approximation;
 
 * the riser column (:mod:`mpdlib.plant.wellsim.riser`)::
 
@@ -38,19 +65,19 @@ discretised with implicit (backward) Euler over a step ``dt``:
   which is eq. 3.2 / 3.5 in mass form.
 
 The convective momentum flux ``d(rho v^2 A)/ds`` is neglected (Mach number
-below 1e-3). The residual is solved by Newton's method with a banded LAPACK
-solve (``dgbsv``, the routine behind :func:`scipy.linalg.solve_banded`); the
-friction slope is a finite difference, and its weak density dependence is
-left out of the Jacobian (the converged answer does not depend on it).
-Newton stops when the update is below 0.5 Pa, 1e-6 kg/s and 1e-7 m; the
-simulator then advances the masses with the converged fluxes, so mass is
-conserved to round-off whatever the tolerance.
+below 1e-3). The residual is solved by a semismooth Newton method with a
+banded LAPACK solve (``dgbsv``); the friction slope is a finite difference,
+and its weak density dependence is left out of the Jacobian. Newton stops
+when the update is below 0.5 Pa, 1e-6 kg/s and 1e-7 m; the simulator then
+advances the masses with the converged fluxes, so mass is conserved to
+round-off whatever the tolerance.
 """
 
 import numpy as np
 from scipy.linalg import get_lapack_funcs, solve_banded
 
 from mpdlib.plant.wellsim.rheology import SegmentFriction
+from mpdlib.plant.wellsim.stringend import StringEnd
 
 _GBSV = get_lapack_funcs("gbsv", (np.zeros(1),))
 
@@ -80,16 +107,22 @@ class Hydraulics:
     geometry : WellGeometry
     g : float
     q_eps : float
-        Friction regularisation width (m^3/s).
+        Width (m^3/s) below which the viscous friction is continued linearly to zero
+        (:class:`~mpdlib.plant.wellsim.rheology.SegmentFriction`); the yield capacity is exact.
+    string : StringEnd, optional
+        String-top gas pressure, drill-string valve and gel; default: no valve, vacuum at 2.3 kPa.
+    law : {"exact", "api"}
+        Laminar wall-stress law.
     """
 
     TOL_P = 0.5      # Pa
     TOL_W = 1e-6     # kg/s
     TOL_H = 1e-7     # m
-    MAX_ITER = 30
+    MAX_ITER = 100
 
-    def __init__(self, grid, mud, temperature, riser, geometry, g, q_eps):
+    def __init__(self, grid, mud, temperature, riser, geometry, g, q_eps, string=None, law="exact"):
         self.grid, self.mud, self.riser, self.g = grid, mud, riser, g
+        self.string = StringEnd() if string is None else string
         P = self.P = grid.n_cells
         self.T_cell = temperature(grid.z_cell)
         self.c1 = mud.drho_dp
@@ -106,9 +139,13 @@ class Hydraulics:
         self.gb = g * (b - self.c1 * g * b * b / 2.0)
         self.g0 = -g * mud.rho_ref * mud.alpha * (M_u - M_d)
         hb = (mud.tau_y, mud.K, mud.n, q_eps)
-        self.fric = SegmentFriction(grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha, *hb)
+        self.fric = SegmentFriction(grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha, *hb, law=law)
         self.seg_face, self.seg_node = grid.seg_face, grid.seg_node
         self.q_eps = q_eps
+        # yield capacity per face (Pa) and per unit of yield stress (for the gel)
+        self.C = np.bincount(self.seg_face, weights=self.fric.capacity, minlength=P)
+        self.C_unit = np.bincount(self.seg_face, weights=self.fric.capacity_per_stress, minlength=P)
+        # end reconstructions: string top (0), inside the string above the nozzles (1), BHP (2)
         self._end_cells = np.array([0, grid.n_string - 1, grid.n_string])
         z_e = np.array([0.0, geometry.total_depth, geometry.total_depth])
         z_n = grid.z_cell[self._end_cells]
@@ -117,22 +154,37 @@ class Hydraulics:
             [temperature.moment(zn, ze) for zn, ze in zip(z_n, z_e)])
         halves = (grid.half_top, grid.half_bit_string, grid.half_bit_annulus)
         self._end_idx = np.concatenate([np.full(len(h[0]), i) for i, h in enumerate(halves)])
-        self._ends = SegmentFriction(*(np.concatenate([h[j] for h in halves]) for j in range(4)), *hb)
+        self._ends = SegmentFriction(*(np.concatenate([h[j] for h in halves]) for j in range(4)), *hb, law=law)
+        self._end_cap = np.where(self._end_idx == 0, 0.0, self._ends.capacity)   # top half: viscous only
+        # the top face: from the top boundary (z = 0) to the first cell
+        top = grid.half_top
+        self._top = SegmentFriction(*top, *hb, law=law)
+        self.I_top = float(np.sum(top[0] / top[1]))
+        self.A_s = float(top[1][0])
+        self.L0 = self._end_L[0]
+        self.th0 = self._end_thermal[0]
+        self.p_gas = self.string.gas_pressure(riser.p0)
+        self.k_dsv = self.string.dsv_k(mud.rho_ref) if self.string.valve == "dsv" else 0.0
+        # bit face: nozzles, the DSV and the density at the bit (half cell below the last string node)
         self.fb = grid.bit_face
         self.k_noz = 1.0 / (2.0 * geometry.nozzle_cd ** 2 * geometry.nozzle_area ** 2)
+        T_bit = temperature.at(geometry.total_depth)
+        self._c0_bit = mud.rho_ref * (1.0 - mud.p_ref / mud.beta - mud.alpha * (T_bit - mud.T_ref))
+        self._L_bit = self._end_L[1]
+        self.dsv = self.string.valve == "dsv"
+        self.crack = 0.0 if self.string.dsv_crack is None else self.string.dsv_crack
         self.d = geometry.total_depth
-        # constant part of the banded Jacobian: LAPACK band storage, l = u = 1,
-        # row 0 spare (fill-in), row 1 upper, row 2 diagonal, row 3 lower diagonal
-        N = self.N = 2 * P + 1
+        N = self.N = 2 * P + 3
         ab = np.zeros((4, N))
-        ab[1, 1::2] = 1.0                                   # d(mass_k)/d(w_k)
-        ab[1, 2:2 * P:2] = 1.0 - self.gb[:-1] * self.c1     # d(mom_f)/d(p_{f+1})
-        ab[3, 0:2 * P:2] = -(1.0 + self.ga * self.c1)       # d(mom_f)/d(p_f)
-        ab[3, 1::2] = -1.0                                  # d(mass_{f+1}), d(riser) / d(w_f)
+        ab[1, 3:2 * P + 2:2] = 1.0                          # d(mass_k)/d(w_k)
+        ab[3, 1:2 * P + 2:2] = -1.0                         # d(mass_k)/d(w_{k-1}), d(riser)/d(w_last)
+        ab[1, 1] = 1.0                                      # d(top compartment)/d(w_t)
+        ab[3, 0] = -1.0                                     # d(top face)/d(y)
         self._ab0 = ab
         self._p_d = np.empty(P)
         self._rho_d = np.zeros(P)
         self._w_up = np.empty(P)
+        self._ones = np.ones(P)
 
     # ---- pieces -----------------------------------------------------------------
     def density(self, p):
@@ -147,87 +199,166 @@ class Hydraulics:
         """Inverse of :meth:`mass`."""
         return (m / self.V - self.c0) / self.c1
 
+    def top_mass(self, y):
+        """Content of the string-top compartment: minus the drained mass, ``(A_s/g) min(y, 0)`` (kg)."""
+        return self.A_s / self.g * min(y, 0.0)
+
+    def bit_density(self, rho):
+        """Mud density at the bit, extrapolated from the last string node over its half cell."""
+        r = rho[self.fb]
+        return r + (self._c0_bit - self.c0[self.fb]) + self.c1 * self.g * r * self._L_bit
+
+    def thresholds(self, rest_time=None, dsv_shut=False):
+        """Stick thresholds ``C+`` and ``C-`` of every face (Pa), with the gel of faces at rest.
+
+        ``rest_time`` (s per face, ``NaN`` or ``None`` = moving) raises a face's capacity from the
+        yield stress to the gel strength (:meth:`StringEnd.gel_stress`). A shut DSV holds
+        ``dsv_open_margin`` more than an open one.
+        """
+        Cp = self.C.copy()
+        if rest_time is not None and self.string.gel_ratio != 1.0:
+            resting = np.isfinite(rest_time)
+            tau_s = self.string.gel_stress(self.mud.tau_y, rest_time[resting])
+            Cp[resting] = self.C_unit[resting] * tau_s
+        Cm = Cp.copy()
+        if self.dsv:
+            Cp[self.fb] += self.crack + (self.string.dsv_open_margin if dsv_shut else 0.0)
+            Cm[self.fb] = np.inf
+        return Cp, Cm
+
     def friction(self, w, rho, slope=False):
-        """Face friction ``F_f`` (Pa) and optionally ``dF_f/dw_f`` (Pa s/kg)."""
+        """Viscous face friction ``sign(w) F_v`` (Pa), and optionally its slope (Pa s/kg).
+
+        The nozzle loss and the DSV's open-flow loss are part of the bit face's ``F_v``.
+        """
         rs = rho[self.seg_node]
         qs = w[self.seg_face] / rs
         if not slope:
-            F = np.bincount(self.seg_face, weights=self.fric.loss(qs, rs), minlength=self.P)
+            F = np.bincount(self.seg_face, weights=self.fric.viscous(qs, rs), minlength=self.P)
         else:
             dq = 1e-6 * (np.abs(qs) + self.q_eps)
-            f01 = self.fric.loss(np.stack((qs, qs + dq)), rs)     # value and forward difference at once
+            f01 = self.fric.viscous(np.stack((qs, qs + dq)), rs)     # value and forward difference at once
             F = np.bincount(self.seg_face, weights=f01[0], minlength=self.P)
             dF = np.bincount(self.seg_face, weights=(f01[1] - f01[0]) / (dq * rs), minlength=self.P)
-        rho_b = rho[self.fb]
-        F[self.fb] += self.k_noz * w[self.fb] * abs(w[self.fb]) / rho_b
+        rho_b = self.bit_density(rho)
+        k = self.k_noz + self.k_dsv
+        F[self.fb] += k * w[self.fb] * abs(w[self.fb]) / rho_b
         if not slope:
             return F
-        dF[self.fb] += 2.0 * self.k_noz * abs(w[self.fb]) / rho_b
+        dF[self.fb] += 2.0 * k * abs(w[self.fb]) / rho_b
         return F, dF
 
+    def _top_column(self, p0):
+        """``g int_0^{z_0} rho dz`` down the top half cell, and its slope in ``p_0``."""
+        rho0 = self.c0[0] + self.c1 * p0
+        L = self.L0                                      # negative: from node 0 up to z = 0
+        col = rho0 * L + self.c1 * self.g * rho0 * L * L / 2.0 + self.th0
+        return -self.g * col, -self.g * self.c1 * (L + self.c1 * self.g * L * L / 2.0)
+
+    def _top_friction(self, w_t, rho0, slope=False):
+        q = w_t / rho0
+        if not slope:
+            return float(np.sum(self._top.viscous(np.full(self._top.L.shape, q), rho0)))
+        dq = 1e-6 * (abs(q) + self.q_eps)
+        f01 = self._top.viscous(np.array([[q], [q + dq]]) * self._ones[:1], rho0)
+        F0, F1 = float(np.sum(f01[0])), float(np.sum(f01[1]))
+        return F0, (F1 - F0) / (dq * rho0)
+
     # ---- implicit Euler step ---------------------------------------------------------
-    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out):
-        """Residual ``R(x)`` and banded Jacobian of the implicit-Euler equations at ``x``."""
+    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, old_top, Cp, Cm):
+        """Residual ``R(x)``, banded Jacobian and stick flags of the implicit-Euler equations at ``x``."""
         P = self.P
-        p, w, h = x[0:2 * P:2], x[1:2 * P:2], x[2 * P]
+        y, w_t = x[0], x[1]
+        p, w, h = x[2:2 * P + 2:2], x[3:2 * P + 2:2], x[2 * P + 2]
+        y_old, wt_old = old_top
         rho = self.c0 + self.c1 * p
         M, p_out, dM, dpout = self.riser.state(h)
         F, dF = self.friction(w, rho, slope=True)
         R = np.empty(self.N)
-        w_up, p_d, rho_d = self._w_up, self._p_d, self._rho_d
-        w_up[0] = w_in
+        ab = self._ab0.copy()
+        # string top: compartment and top face
+        R[0] = (self.top_mass(y) - self.top_mass(y_old)) * inv_dt - (w_in - w_t)
+        ab[2, 0] = self.A_s / self.g * inv_dt if y < 0.0 else 0.0
+        col, dcol = self._top_column(p[0])
+        Ft, dFt = self._top_friction(w_t, rho[0], slope=True)
+        R[1] = self.I_top * (w_t - wt_old) * inv_dt + Ft - (self.p_gas + y - p[0] + col)
+        ab[2, 1] = self.I_top * inv_dt + dFt
+        ab[1, 2] = 1.0 - dcol
+        # cells
+        w_up = self._w_up
+        w_up[0] = w_t
         w_up[1:] = w[:-1]
-        R[0:2 * P:2] = (self.V * rho - m_old) * inv_dt - (w_up - w)
+        R[2:2 * P + 2:2] = (self.V * rho - m_old) * inv_dt - (w_up - w)
+        ab[2, 2:2 * P + 2:2] = self.cap * inv_dt
+        # faces: I w/dt + F_v(w) = S(D + I w_old/dt; C+, C-)
+        p_d, rho_d = self._p_d, self._rho_d
         p_d[:-1] = p[1:]
         p_d[-1] = p_out
         rho_d[:-1] = rho[1:]                                # rho_d[-1] = 0 (b = 0 on the last face)
-        R[1:2 * P:2] = self.I * (w - w_old) * inv_dt - (p - p_d + self.ga * rho + self.gb * rho_d + self.g0 - F)
-        R[2 * P] = (M - M_old) * inv_dt - (w[-1] + w_fill - w_out)
-        ab = self._ab0.copy()
-        ab[2, 0:2 * P:2] = self.cap * inv_dt
-        ab[2, 1:2 * P:2] = self.I * inv_dt + dF
-        ab[2, 2 * P] = dM * inv_dt
-        ab[1, 2 * P] = dpout
-        return R, ab, dM
+        Dp = p - p_d + self.ga * rho + self.gb * rho_d + self.g0 + self.I * w_old * inv_dt
+        S = np.maximum(Dp - Cp, 0.0) - np.maximum(-Dp - Cm, 0.0)
+        s = ((Dp > Cp) | (Dp < -Cm)).astype(float)
+        R[3:2 * P + 2:2] = self.I * w * inv_dt + F - S
+        ab[3, 2:2 * P + 2:2] = -s * (1.0 + self.ga * self.c1)          # d(mom_f)/d(p_f)
+        ab[2, 3:2 * P + 2:2] = self.I * inv_dt + dF
+        ab[1, 4:2 * P + 2:2] = -s[:-1] * (-1.0 + self.gb[:-1] * self.c1)  # d(mom_f)/d(p_{f+1})
+        ab[1, 2 * P + 2] = s[-1] * dpout                                   # d(mom_last)/d(h)
+        # riser
+        R[2 * P + 2] = (M - M_old) * inv_dt - (w[-1] + w_fill - w_out)
+        ab[2, 2 * P + 2] = dM * inv_dt
+        return R, ab, s
 
-    def solve_step(self, p, w, h, m_old, w_old, M_old, dt, w_in, w_fill, w_out):
+    def solve_step(self, state, old, dt, w_in, w_fill, w_out, rest_time=None, dsv_shut=False):
         """Solve the implicit-Euler equations for the end of a step.
 
-        Newton's method with a backtracking line search on the residual scaled
-        to pressure units (mass rows times ``dt beta / (V rho_ref)``, the riser
-        row times ``g dt / A``): the smooth sign of the yield stress makes the
-        friction steep near zero flow, where plain Newton can cycle.
+        Semismooth Newton with a backtracking line search on the residual scaled to
+        pressure units (mass rows times ``dt / cap``, the level rows times ``g dt / A``).
 
         Parameters
         ----------
-        p, w, h : initial guess (pressures Pa, face mass flows kg/s, level m); not modified.
-        m_old, w_old, M_old : cell masses, face flows and riser mass at the start of the step.
+        state : tuple ``(y, w_t, p, w, h)``
+            Initial guess; not modified.
+        old : tuple ``(y, w_t, m, w, M)``
+            String-top variable, top flow, cell masses, face flows and riser mass at the start of the step.
         dt : float
         w_in, w_fill, w_out : pump mass flows (kg/s) at the end of the step.
+        rest_time : array, optional
+            Time at rest of each face (s, ``NaN`` if moving) for the gel.
+        dsv_shut : bool
+            The DSV is shut at the start of the step.
 
         Returns
         -------
-        p, w, h, iterations
+        y, w_t, p, w, h, stuck, iterations
+            ``stuck`` flags the faces that stick (their flow is exactly 0).
         """
         P = self.P
+        y0, wt0, p, w, h = state
+        y_old, wt_old, m_old, w_old, M_old = old
         x = np.empty(self.N)
-        x[0:2 * P:2], x[1:2 * P:2], x[2 * P] = p, w, h
+        x[0], x[1], x[2:2 * P + 2:2], x[3:2 * P + 2:2], x[2 * P + 2] = y0, wt0, p, w, h
         inv_dt = 1.0 / dt
-        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out)
+        Cp, Cm = self.thresholds(rest_time, dsv_shut)
+        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm)
         scale = np.ones(self.N)
-        scale[0:2 * P:2] = dt / self.cap
-        R, ab, dM = self._residual_jacobian(x, *args)
-        scale[2 * P] = self.g * dt / self.riser.A
+        scale[2:2 * P + 2:2] = dt / self.cap
+        scale[0] = self.g * dt / self.A_s
+        scale[2 * P + 2] = self.g * dt / self.riser.A
+        R, ab, s = self._residual_jacobian(x, *args)
         merit = np.dot(scale * R, scale * R)
         for it in range(1, self.MAX_ITER + 1):
             dx = solve_tridiagonal(ab, -R)
             lam = 1.0
             while True:
                 step = lam * dx
-                if (np.max(np.abs(step[0:2 * P:2])) < self.TOL_P and np.max(np.abs(step[1:2 * P:2])) < self.TOL_W
-                        and abs(step[2 * P]) < self.TOL_H):
+                if (np.max(np.abs(step[2:2 * P + 2:2])) < self.TOL_P and abs(step[0]) < self.TOL_P
+                        and np.max(np.abs(step[1:2 * P + 2:2])) < self.TOL_W and abs(step[2 * P + 2]) < self.TOL_H):
                     x += step
-                    return x[0:2 * P:2].copy(), x[1:2 * P:2].copy(), float(x[2 * P]), it
+                    _, _, s = self._residual_jacobian(x, *args)
+                    w = x[3:2 * P + 2:2].copy()
+                    stuck = s == 0.0
+                    w[stuck] = 0.0
+                    return float(x[0]), float(x[1]), x[2:2 * P + 2:2].copy(), w, float(x[2 * P + 2]), stuck, it
                 x_try = x + step
                 R_try, ab_try, _ = self._residual_jacobian(x_try, *args)
                 m_try = np.dot(scale * R_try, scale * R_try)
@@ -236,15 +367,17 @@ class Hydraulics:
                 lam *= 0.5
             x, R, ab, merit = x_try, R_try, ab_try, m_try
         raise ConvergenceError(f"implicit step did not converge in {self.MAX_ITER} Newton iterations "
-                               f"(last |dp| = {np.max(np.abs(dx[0:2 * P:2])):.3g} Pa, "
-                               f"|dw| = {np.max(np.abs(dx[1:2 * P:2])):.3g} kg/s)")
+                               f"(last |dp| = {np.max(np.abs(dx[2:2 * P + 2:2])):.3g} Pa, "
+                               f"|dw| = {np.max(np.abs(dx[3:2 * P + 2:2])):.3g} kg/s)")
 
     # ---- steady state ----------------------------------------------------------------
     def steady_pressures(self, w, p_out, p_guess=None):
         """Cell pressures of the steady state with face mass flows ``w`` and riser-bottom pressure ``p_out``.
 
         Solves the momentum equations without the time terms,
-        ``0 = p_u - p_d + g (a rho_u + b rho_d) - F(w)``, by Newton with an
+        ``0 = p_u - p_d + g (a rho_u + b rho_d) - F(w)``, with the whole friction
+        ``F = sign(w) (C + F_v)`` (0 at rest) and, with a DSV, the valve holding its
+        cracking pressure at rest and while it passes flow. Newton with an
         upper-bidiagonal Jacobian.
         """
         P = self.P
@@ -252,9 +385,12 @@ class Hydraulics:
         ab = np.zeros((2, P))
         ab[1] = -(1.0 + self.ga * self.c1)
         ab[0, 1:] = 1.0 - self.gb[:-1] * self.c1
+        Cs = np.sign(w) * self.C
+        if self.dsv and w[self.fb] >= 0.0:
+            Cs[self.fb] += self.crack
         for _ in range(self.MAX_ITER):
             rho = self.c0 + self.c1 * p
-            F = self.friction(w, rho)
+            F = self.friction(w, rho) + Cs
             p_d = np.append(p[1:], p_out)
             rho_d = np.append(rho[1:], 0.0)
             R = -(p - p_d + self.ga * rho + self.gb * rho_d + self.g0 - F)
@@ -264,26 +400,31 @@ class Hydraulics:
                 return p
         raise ConvergenceError("steady pressure solve did not converge")
 
+    def steady_top(self, p, w_in):
+        """String-top variable ``y`` of a steady state: ``p_virtual - p_gas`` (negative if the string has drained)."""
+        rho0 = self.c0[0] + self.c1 * p[0]
+        col, _ = self._top_column(p[0])
+        return p[0] - col + self._top_friction(w_in, rho0) - self.p_gas
+
     # ---- reconstructions at the ends -----------------------------------------------------
     def end_pressures(self, p, w, w_in):
-        """Standpipe pressure, pressure inside the string above the nozzles, and BHP (Pa).
+        """Virtual string-top pressure, pressure inside the string above the nozzles, and BHP (Pa).
 
         Each is reconstructed from the nearest cell centre ``z_n`` over the half
         cell to the end point ``z_e``, with the half-cell integral of the module
         docstring and the friction of that half cell at the face flow through it:
 
-        * standpipe (string top, ``z_e = 0``): ``p_0 + g int_{z_0}^{0} rho dz + F_half(w_in)``;
+        * string top (``z_e = 0``): ``p_0 + g int_{z_0}^{0} rho dz + F_half(w_in)``; it is
+          ``p_gas + y`` in steady flow; the standpipe pressure is ``max(p_gas, ...)``;
         * string bottom (``z_e = d``): ``p_k + g int rho dz - F_half(w_bit)``, k the last string cell;
         * BHP (bit depth, annulus side): ``p_k + g int rho dz + F_half(w_bit)``, k the lowest annulus cell.
-
-        These are the same half-cell terms the momentum equations of the end faces
-        contain, so the reconstruction is consistent with the scheme.
         """
         idx = self._end_cells
         rho = self.c0[idx] + self.c1 * p[idx]
         w3 = np.array([w_in, w[self.fb], w[self.fb]])
         rs = rho[self._end_idx]
-        F = np.bincount(self._end_idx, weights=self._ends.loss(w3[self._end_idx] / rs, rs), minlength=3)
+        qs = w3[self._end_idx] / rs
+        F = np.bincount(self._end_idx, weights=self._ends.viscous(qs, rs) + np.sign(qs) * self._end_cap, minlength=3)
         L = self._end_L
         col = rho * L + self.c1 * self.g * rho * L * L / 2.0 + self._end_thermal
         g = self.g
@@ -296,5 +437,5 @@ class Hydraulics:
         return self.end_pressures(p, w, 0.0)[2]
 
     def standpipe(self, p, w_in):
-        """Standpipe (string-top) pressure (Pa); see :meth:`end_pressures`."""
-        return self.end_pressures(p, np.zeros(self.P), w_in)[0]
+        """Standpipe pressure of a full string (Pa): ``max(p_gas, virtual top pressure)``."""
+        return max(self.p_gas, self.end_pressures(p, np.zeros(self.P), w_in)[0])

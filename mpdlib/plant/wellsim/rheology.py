@@ -147,20 +147,87 @@ def pressure_gradient(V, rho, D_h, alpha, tau_y, K, n):
     return np.sign(V) * pressure_gradient_magnitude(V, rho, D_h, alpha, tau_y, K, n)
 
 
-def smooth_sign(q, q_eps):
-    """Smooth sign ``q / sqrt(q**2 + q_eps**2)``: 0 at rest, within 1e-4 of +-1 beyond ~70 q_eps."""
-    q = np.asarray(q, dtype=float)
-    return q / np.sqrt(q * q + q_eps * q_eps)
+# ---- the exact laminar Herschel–Bulkley law ------------------------------------------------
+
+LAMINAR_LAWS = ("exact", "api")
+"""``"exact"``: the exact laminar Herschel–Bulkley solution (pipe, narrow slot); ``"api"``: API RP 13D's additive form."""
 
 
-def regularised_pressure_gradient(q, A, rho, D_h, alpha, tau_y, K, n, q_eps):
-    """Continuous version of :func:`pressure_gradient` for the transient solver.
+def laminar_flow_integral(xi, n, alpha):
+    """Dimensionless flow integral ``I(xi)`` of exact laminar Herschel–Bulkley flow, ``xi = tau_y/tau_w``.
 
-    ``dp/dL = smooth_sign(q, q_eps) * pressure_gradient_magnitude(q/A, ...)``; 0 at
-    ``q = 0``, and within 0.5 % of the API RP 13D value for ``|q| > 10 q_eps``.
+    With ``m = 1/n`` the mean speed is ``V = l (tau_w/K)**m I(xi)`` where, integrating the
+    shear rate ``((tau - tau_y)/K)**m`` over the linear stress profile (plug where
+    ``tau < tau_y``):
+
+    * pipe (``alpha = 0``, ``l = D/2``):
+      ``I = (1-xi)**(m+3)/(m+3) + 2 xi (1-xi)**(m+2)/(m+2) + xi**2 (1-xi)**(m+1)/(m+1)``;
+    * narrow slot of gap ``H = D_h/2`` (``alpha = 1``, the annulus, ``l = H/2 = D_h/4``):
+      ``I = (1-xi)**(m+2)/(m+2) + xi (1-xi)**(m+1)/(m+1)``.
+
+    ``xi = 0`` gives the power law, ``n = 1`` Buckingham–Reiner (pipe) and the Bingham slot.
     """
-    q = np.asarray(q, dtype=float)
-    return smooth_sign(q, q_eps) * pressure_gradient_magnitude(q / A, rho, D_h, alpha, tau_y, K, n)
+    xi = np.asarray(xi, dtype=float)
+    m = 1.0 / n
+    r = 1.0 - xi
+    if alpha == 0:
+        return r ** (m + 3) / (m + 3) + 2 * xi * r ** (m + 2) / (m + 2) + xi * xi * r ** (m + 1) / (m + 1)
+    return r ** (m + 2) / (m + 2) + xi * r ** (m + 1) / (m + 1)
+
+
+class ExactLaminar:
+    """The exact laminar wall stress of Herschel–Bulkley flow in a pipe or a narrow slot, by table.
+
+    In terms of the power-law wall stress ``tau_N = K gamma_w**n`` (``gamma_w = 8 G V/D_h``,
+    for which API RP 13D is exact at ``tau_y = 0``) and ``u = tau_y/(tau_N + tau_y)`` in [0, 1],
+    the exact wall stress is
+
+        tau_w = tau_y + (tau_N + tau_y) Omega(u),     Omega = (1 - xi)/(J + xi),  u = xi/(J + xi),
+
+    with ``J(xi) = (I(xi)/I(0))**n = tau_N/tau_w`` from :func:`laminar_flow_integral`.
+    ``Omega`` runs from 1 (``u = 0``: power law) to 0 (``u = 1``: rest, ``tau_w = tau_y``).
+    Near ``u = 1`` it behaves as ``(1-u)**(1/(n+1))``; the table holds the smooth
+    ``Omega / (1-u)**(1/(n+1))`` on 4001 points of ``xi`` and is interpolated linearly in ``u``
+    (relative error below 1e-6 of ``tau_w``, tested against a root-found solution).
+    """
+
+    def __init__(self, n, alpha, points=4001):
+        self.n, self.alpha = float(n), int(alpha)
+        xi = np.linspace(0.0, 1.0, points)[:-1]
+        J = (laminar_flow_integral(xi, n, alpha) / laminar_flow_integral(0.0, n, alpha)) ** n
+        u = xi / (J + xi)
+        self.e = 1.0 / (n + 1.0)
+        omega = (1.0 - xi) / (J + xi)
+        self.u_tab = np.append(u, 1.0)
+        # the limit of Omega/(1-u)**e at u -> 1, from the last two table points
+        om = omega / (1.0 - u) ** self.e
+        self.om_tab = np.append(om, om[-1] + (om[-1] - om[-2]) / (u[-1] - u[-2]) * (1.0 - u[-1]))
+
+    def omega(self, u):
+        """``Omega(u)`` (see the class docstring)."""
+        u = np.asarray(u, dtype=float)
+        return np.interp(u, self.u_tab, self.om_tab) * (1.0 - u) ** self.e
+
+    def wall_stress(self, tau_N, tau_y):
+        """Exact laminar wall stress (Pa) for the power-law stress ``tau_N`` (Pa) and yield stress ``tau_y``."""
+        tau_N = np.asarray(tau_N, dtype=float)
+        s = tau_N + tau_y
+        u = np.where(s > 0.0, tau_y / np.where(s > 0.0, s, 1.0), 0.0)
+        return tau_y + s * self.omega(u)
+
+
+def exact_pressure_gradient_magnitude(speed, rho, D_h, alpha, tau_y, K, n, law=None):
+    """``dp/dL`` (Pa/m) at ``|V| >= 0`` with the exact laminar wall stress and API RP 13D's blend.
+
+    ``(4 tau_w / D_h) * phi(Re_G)`` as :func:`pressure_gradient_magnitude`, with ``tau_w``
+    from :class:`ExactLaminar`; at zero speed it is the force-balance value ``4 tau_y / D_h``.
+    """
+    speed = np.abs(np.asarray(speed, dtype=float))
+    law = ExactLaminar(n, alpha) if law is None else law
+    tau_N = K * wall_shear_rate(speed, D_h, geometry_factor(n, alpha)) ** n
+    tau_w = law.wall_stress(tau_N, tau_y)
+    Re = np.where(tau_w > 0.0, 8.0 * rho * speed ** 2 / np.where(tau_w > 0.0, tau_w, 1.0), 0.0)
+    return 4.0 * tau_w / D_h * blend_ratio(Re, n)
 
 
 def nozzle_pressure_drop(q, rho, area, cd):
@@ -170,42 +237,71 @@ def nozzle_pressure_drop(q, rho, area, cd):
 
 
 class SegmentFriction:
-    """Precomputed Herschel–Bulkley friction over a set of flow segments.
+    """Herschel–Bulkley friction over a set of flow segments, split into yield capacity and viscous part.
 
-    Each segment has a length ``L``, flow area ``A``, hydraulic diameter
-    ``D_h`` and geometry index ``alpha``; the mud has ``tau_y, K, n``. The
-    constant parts of the API RP 13D recipe (``G``, yield term, blend
-    constants) are evaluated once; :meth:`loss` then evaluates, per segment,
+    Each segment has a length ``L``, flow area ``A``, hydraulic diameter ``D_h`` and geometry
+    index ``alpha``; the mud has ``tau_y, K, n``. The friction of a segment at flow ``q`` is
 
-        dp = L * smooth_sign(q, q_eps) * (4 tau_w / D_h) * phi(Re_G)
+        F(q) = sign(q) * (C + F_v(|q|)),     C = 4 L c tau_y / D_h,
 
-    which is :func:`regularised_pressure_gradient` times ``L`` (the tests check
-    the two agree).
+    with ``F_v(0) = 0``. ``C`` (:attr:`capacity`) is the largest pressure difference the
+    mud at rest can hold across the segment (force balance, ``c = 1``) for the exact law;
+    for ``law = "api"`` it is API RP 13D's zero-flow limit (``c = ((4-alpha)/(3-alpha))**n``).
+    The solver treats ``C`` as static (Coulomb-like) friction: a face sticks at zero flow
+    while the pressure difference across it is within its capacity.
+
+    ``F_v`` is ``(4 L / D_h) (tau_w phi - c tau_y)`` from the laminar wall stress of the law
+    and API RP 13D's blend ``phi``. Below ``q_eps`` it is continued linearly to zero (the
+    exact ``F_v`` has an infinite slope at rest, ``|q|**(n/(n+1))``); this width changes only
+    how a flow creeps to rest, not the yield capacity.
     """
 
-    def __init__(self, L, A, D_h, alpha, tau_y, K, n, q_eps):
+    def __init__(self, L, A, D_h, alpha, tau_y, K, n, q_eps, law="exact"):
+        if law not in LAMINAR_LAWS:
+            raise ValueError(f"laminar law = {law!r}; allowed values {LAMINAR_LAWS}")
         self.L = np.asarray(L, dtype=float)
         self.A = np.asarray(A, dtype=float)
         self.D_h = np.asarray(D_h, dtype=float)
         alpha = np.asarray(alpha, dtype=float)
-        self.n = float(n)
-        self.K = float(K)
-        self.q_eps2 = float(q_eps) ** 2
+        self.law, self.tau_y, self.K, self.n = law, float(tau_y), float(K), float(n)
+        self.q_eps = float(q_eps)
         G = geometry_factor(n, alpha)
         self.shear_per_q = 8.0 * G / (self.D_h * self.A)          # gamma_w = 8 G V / D_h, V = q/A
-        self.tau_yield = yield_factor(n, alpha) * tau_y            # ((4-a)/(3-a))^n tau_y
+        self.c_yield = np.ones_like(alpha) if law == "exact" else yield_factor(n, alpha)
         self.four_L_over_D = 4.0 * self.L / self.D_h
+        self.capacity_per_stress = self.four_L_over_D * self.c_yield
+        self.capacity = self.capacity_per_stress * self.tau_y
+        self.slot = alpha > 0.5
+        self._laws = (ExactLaminar(n, 0), ExactLaminar(n, 1)) if law == "exact" else None
         a, b = turbulent_coefficients(n)
         self.c2 = (3470.0 - 1370.0 * n) ** 2
         self.bm1 = b - 1.0
         self.sixteen_over_a = 16.0 / a
         self.inv_A2 = 1.0 / (self.A * self.A)
 
-    def loss(self, q, rho):
-        """Friction pressure loss (Pa) over each segment for flows ``q`` (m^3/s) and densities ``rho``."""
-        aq = np.abs(q)
-        tau_w = self.tau_yield + self.K * (self.shear_per_q * aq) ** self.n
-        Re = np.maximum(8.0 * rho * (aq * aq) * self.inv_A2 / tau_w, RE_FLOOR)
+    def _wall_stress(self, aq, idx=None):
+        slot = self.slot if idx is None else self.slot[idx]
+        tau_N = self.K * ((self.shear_per_q if idx is None else self.shear_per_q[idx]) * aq) ** self.n
+        if self._laws is None:
+            return (self.c_yield if idx is None else self.c_yield[idx]) * self.tau_y + tau_N
+        return np.where(slot, self._laws[1].wall_stress(tau_N, self.tau_y), self._laws[0].wall_stress(tau_N, self.tau_y))
+
+    def _viscous_magnitude(self, aq, rho):
+        tau_w = self._wall_stress(aq)
+        Re = np.maximum(8.0 * rho * (aq * aq) * self.inv_A2 / np.maximum(tau_w, 1e-300), RE_FLOOR)
         r_m8 = (self.c2 / (Re * Re)) ** 8 + (self.sixteen_over_a * Re ** self.bm1) ** 8
         phi = (1.0 + r_m8 ** -1.5) ** (1.0 / 12.0)
-        return q / np.sqrt(q * q + self.q_eps2) * self.four_L_over_D * tau_w * phi
+        return self.four_L_over_D * (tau_w * phi - self.c_yield * self.tau_y)
+
+    def viscous(self, q, rho):
+        """Viscous part ``sign(q) F_v(|q|)`` (Pa) per segment, continuous through zero flow."""
+        q = np.asarray(q, dtype=float)
+        aq = np.abs(q)
+        if self.q_eps <= 0.0:
+            return np.sign(q) * self._viscous_magnitude(aq, rho)
+        return (q / np.maximum(aq, self.q_eps)) * self._viscous_magnitude(np.maximum(aq, self.q_eps), rho)
+
+    def loss(self, q, rho):
+        """Whole friction ``sign(q) (C + F_v(|q|))`` (Pa) per segment; exactly 0 at ``q = 0``."""
+        q = np.asarray(q, dtype=float)
+        return self.viscous(q, rho) + np.sign(q) * self.capacity

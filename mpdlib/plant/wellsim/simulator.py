@@ -29,20 +29,21 @@ that makes the static BHP of eq. 3.4/3.7 exact), ``w_bit`` (kg/s),
 rate-limit flags ``rate_limited_*``, ``p_bit_string`` (inside the string above
 the nozzles) and ``newton_iterations``.
 
-Behaviour after the main pump stops. The string top is closed by the pump
-(no free surface in the string), so the flow through the bit after a stop
-comes from the decompression of the mud and from the dual-gradient U-tube
-imbalance pulling the string column down against the closed top; with the
-pumps stopped the computed standpipe pressure can therefore fall below the
-rig pressure (to about -22 bar absolute for ORS at rest). The
-yield stress then holds back part of the friction pressure in the annulus
-(trapped gel pressure): 1000 s after stopping from 500 l/min, the BHP is still
-about 1 bar (AGR) and 10 bar (ORS) above the static value, and creeps off at
-a rate set by the regularisation width ``q_eps`` of the yield stress (a larger
-``q_eps`` releases it faster). The steady friction at zero flow is exactly 0.
+Behaviour after the main pump stops (:mod:`mpdlib.plant.wellsim.stringend`). With a
+drill-string valve the string holds its U-tube imbalance and the standpipe stays at or
+above the rig pressure; without one the string U-tubes: mud falls into the annulus,
+the riser level rises, and the string drains below the rig (``string_drained_m``) with
+vacuum or air above it, until the columns balance; the pump refills it on restart.
+No pressure falls below the gas pressure above the drained string (at least the
+vapour pressure). Each face sticks at zero flow while the pressure difference across
+it is within the mud's yield capacity ``4 tau_y L/D_h``, so the friction pressure
+trapped in the annulus after a stop stays, and never exceeds that capacity; no
+smoothing width decides it. Extra keys: ``string_drained_m``, ``dsv_open``,
+``n_stuck`` (faces at rest).
 
 Other limitations: single-phase mud everywhere; static temperature field;
-rheology independent of temperature; riser column static (no friction).
+rheology independent of temperature; riser column static (no friction); the drained
+length of the string is a virtual column (see :mod:`mpdlib.plant.wellsim.hydraulics`).
 """
 
 import numpy as np
@@ -55,6 +56,7 @@ from mpdlib.plant.wellsim.grid import build_grid, split_cells
 from mpdlib.plant.wellsim.hydraulics import Hydraulics
 from mpdlib.plant.wellsim.pumps import Pump
 from mpdlib.plant.wellsim.riser import RiserColumn
+from mpdlib.plant.wellsim.stringend import CRACK_STEP
 
 
 class WellLevelError(_DesignWellLevelError):
@@ -102,11 +104,36 @@ class WellSimulator:
         self.grid = build_grid(geo, ns, na)
         self.riser = RiserColumn(system, mud, c.temperature, geo.riser_area, geo.pump_depth,
                                  c.p0, c.rho_w, c.g)
-        self.hyd = Hydraulics(self.grid, mud, c.temperature, self.riser, geo, c.g, c.q_eps)
+        self.hyd = Hydraulics(self.grid, mud, c.temperature, self.riser, geo, c.g, c.q_eps,
+                              string=c.string, law=c.laminar)
         self.rho_pit = float(mud.density(c.p0, c.temperature.t_surface))
         self.pumps = {"in": Pump("q_in", c.main_pump), "out": Pump("q_out", c.extraction_pump),
                       "fill": Pump("q_fill", c.fill_pump)}
+        if self.hyd.dsv and c.string.dsv_crack is None:
+            self.hyd.crack = self._auto_crack(h0)
         self.steady_state(0.0, 0.0, 0.0, h=h0)
+
+    def _auto_crack(self, h0):
+        """Cracking pressure that holds the string full at rest at ``h0`` with the standpipe at ``p0``.
+
+        The U-tube imbalance at rest, ``p0 - p_top``, with ``p_top`` the string-top pressure of
+        a full string hanging from the annulus through an open bit, rounded up to the next
+        5 bar (at least 5 bar).
+        """
+        h = THESIS_LEVEL[self.system] if h0 is None else h0
+        h = check_real("h", h, lo=0.0, hi=self.h_r, lo_open=True, hi_open=True,
+                       unit="m (mud level above the pump must lie inside (0, h_r))")
+        _, p_out, _, _ = self.riser.state(h)
+        w0 = np.zeros(self.grid.n_cells)
+        crack = 0.0
+        for _ in range(100):        # the string is compressed by the pressure it holds: check and step up
+            self.hyd.crack = crack
+            p = self.hyd.steady_pressures(w0, p_out)
+            if crack > 0.0 and self.hyd.p_gas + self.hyd.steady_top(p, 0.0) >= self.config.p0:
+                return crack
+            imbalance = self.config.p0 - (self.hyd.p_gas + self.hyd.steady_top(p, 0.0))
+            crack = max(crack + CRACK_STEP, CRACK_STEP * np.ceil(imbalance / CRACK_STEP))
+        raise ValueError("dsv_crack: no cracking pressure up to 500 bar holds the string full at rest; give one")
 
     # ---- state ----------------------------------------------------------------------
     def _check_level(self, h, t):
@@ -157,6 +184,11 @@ class WellSimulator:
         self.M, p_out, _, _ = self.riser.state(h)
         self.p = self.hyd.steady_pressures(self.w, p_out)
         self.m = self.hyd.mass(self.p)
+        self.y = self.hyd.steady_top(self.p, w_in)
+        self.w_t = w_in
+        self.m_top = self.hyd.top_mass(self.y)
+        self.rest_time = np.where(self.w == 0.0, 0.0, np.nan)
+        self.dsv_shut = bool(self.hyd.dsv and w_in == 0.0)
         return self.outputs()
 
     reset = steady_state
@@ -190,17 +222,31 @@ class WellSimulator:
 
     def _substep(self, dt):
         w_in, w_fill, w_out = self._pump_mass_flows()
-        p, w, h, it = self.hyd.solve_step(self.p, self.w, self.h, self.m, self.w, self.M, dt,
-                                          w_in, w_fill, w_out)
+        y, w_t, p, w, h, stuck, it = self.hyd.solve_step(
+            (self.y, self.w_t, self.p, self.w, self.h), (self.y, self.w_t, self.m, self.w, self.M), dt,
+            w_in, w_fill, w_out, self.rest_time, self.dsv_shut)
         self._check_level(h, self.t + dt)
+        # advance the masses with the converged fluxes (exact conservation)
+        m_top = self.m_top + dt * (w_in - w_t)
+        if y >= 0.0 or m_top >= 0.0:        # full at the end of the step: w_t refills exactly
+            w_t = w_in + self.m_top / dt
+            m_top, y = 0.0, max(y, 0.0)
+        else:
+            y = m_top * self.config.g / self.hyd.A_s
         w_up = np.empty_like(w)
-        w_up[0] = w_in
+        w_up[0] = w_t
         w_up[1:] = w[:-1]
         m = self.m + dt * (w_up - w)
         M = self.M + dt * (w[-1] + w_fill - w_out)
         h = self.riser.level(M, h)
         self._check_level(h, self.t + dt)
         self.m, self.M, self.w, self.h = m, M, w, h
+        self.y, self.w_t, self.m_top = y, w_t, m_top
+        self.rest_time = np.where(stuck, np.where(np.isfinite(self.rest_time), self.rest_time + dt, 0.0), np.nan)
+        if self.hyd.dsv:        # the valve shuts below its closing flow and opens when it passes flow again
+            fb = self.grid.bit_face
+            self.dsv_shut = (stuck[fb] if self.dsv_shut
+                             else bool(w[fb] < self.rho_pit * self.config.string.dsv_close_flow))
         self.p = self.hyd.pressure_from_mass(m)
         self.mass_in_total += dt * (w_in + w_fill)
         self.mass_out_total += dt * w_out
@@ -220,7 +266,9 @@ class WellSimulator:
             "volume_string": g.volume[:g.n_string].sum(), "volume_annulus": g.volume[ann].sum(),
             "volume_riser": self.A * self.h, "sound_speed": c, "wave_transit_time": path / c,
             "rho_pit": self.rho_pit, "T_seabed": T.at(self.h_r), "T_bit": T.at(self.d),
-            "q_eps": self.config.q_eps,
+            "q_eps": self.config.q_eps, "string_valve": self.config.string.valve,
+            "dsv_crack": self.hyd.crack if self.hyd.dsv else None, "p_gas": self.hyd.p_gas,
+            "laminar": self.config.laminar,
         }
 
     @property
@@ -245,12 +293,12 @@ class WellSimulator:
         w_bit = self.w[ns - 1]
         rho_bit = self.hyd.density(self.p)[ns - 1]
         pi, po, pf = self.pumps["in"], self.pumps["out"], self.pumps["fill"]
-        p_sp, p_bs, bhp = self.hyd.end_pressures(self.p, self.w, self.rho_pit * pi.q)
+        _, p_bs, bhp = self.hyd.end_pressures(self.p, self.w, self.rho_pit * pi.q)
         return {
             "t": self.t, "p_out": self.p_out(), "bhp": bhp,
             "h": self.h, "rho_a": m_ann / v_ann,
-            "p_standpipe": p_sp,
-            "q_bit": w_bit / rho_bit, "mud_mass": self.m.sum() + self.M,
+            "p_standpipe": self.hyd.p_gas + max(self.y, 0.0),
+            "q_bit": w_bit / rho_bit, "mud_mass": self.m.sum() + self.M + self.m_top,
             "q_in": pi.q, "q_out": po.q, "q_fill": pf.q,
             "sat_in": pi.saturated, "sat_out": po.saturated, "sat_fill": pf.saturated,
             # extras
@@ -258,8 +306,13 @@ class WellSimulator:
             "w_bit": w_bit, "mass_in_total": self.mass_in_total, "mass_out_total": self.mass_out_total,
             "riser_mass": self.M, "rate_limited_in": pi.rate_limited, "rate_limited_out": po.rate_limited,
             "rate_limited_fill": pf.rate_limited, "p_bit_string": p_bs,
-            "newton_iterations": self.iterations,
+            "newton_iterations": self.iterations, "string_drained_m": self.drained_length(),
+            "dsv_open": bool(self.hyd.dsv and not self.dsv_shut), "n_stuck": int(np.isfinite(self.rest_time).sum()),
         }
+
+    def drained_length(self):
+        """Length of string above the mud (m): the drained mass over pit density and pipe area."""
+        return -self.m_top / (self.rho_pit * self.hyd.A_s)
 
     def _hydrostatic_density(self):
         """Depth-weighted mean density of annulus and riser, ``int rho dz / (d - h_r + h)``."""
@@ -281,9 +334,10 @@ class WellSimulator:
             to the rig; all depths in m below the rig, pressures in Pa.
         """
         g, ns = self.grid, self.grid.n_string
-        p_sp, p_bs, bhp = self.hyd.end_pressures(self.p, self.w, self.rho_pit * self.pumps["in"].q)
+        _, p_bs, bhp = self.hyd.end_pressures(self.p, self.w, self.rho_pit * self.pumps["in"].q)
         z_s = np.concatenate([[0.0], g.z_cell[:ns], [self.d]])
-        p_s = np.concatenate([[p_sp], self.p[:ns], [p_bs]])
+        p_s = np.concatenate([[self.hyd.p_gas + max(self.y, 0.0)], self.p[:ns], [p_bs]])
+        p_s[z_s < self.drained_length()] = self.hyd.p_gas       # the drained length holds only gas
         zr, pr = self.riser.profile(self.h, n_riser)
         z_a = [self.d] + list(g.z_cell[ns:]) + [self.h_r] + list(reversed(zr))[1:]
         p_a = [bhp] + list(self.p[ns:]) + [self.p_out()] + list(reversed(pr))[1:]
@@ -317,8 +371,8 @@ class WellSimulator:
             w = np.full(self.grid.n_cells, self.rho_pit * qi)
             p = self.hyd.steady_pressures(w, p_out, p_guess)
             p_guess = p
-            p_sp, _, out["bhp"][i] = self.hyd.end_pressures(p, w, self.rho_pit * qi)
-            out["p_standpipe"][i] = p_sp
+            _, _, out["bhp"][i] = self.hyd.end_pressures(p, w, self.rho_pit * qi)
+            out["p_standpipe"][i] = self.hyd.p_gas + max(self.hyd.steady_top(p, self.rho_pit * qi), 0.0)
         w0 = np.zeros(self.grid.n_cells)
         bhp0 = self.hyd.bhp(self.hyd.steady_pressures(w0, p_out), w0)
         out.update(q_in=q, p_out=np.full(q.shape, p_out), friction=out["bhp"] - bhp0,
