@@ -55,8 +55,9 @@ discretised with implicit (backward) Euler over a step ``dt``:
   so the pump first refills the drained length. The grid cells of the drained
   length keep a virtual column whose weight is exactly ``-y`` (so its mass is
   exactly the drained mass); their pressures are not physical and are reported
-  as ``p_gas``. The friction and inertia of that virtual column while it drains
-  are the model's approximation;
+  as ``p_gas``. The friction, yield capacity and inertia of each face are scaled
+  by the wet fraction of its path at the start of the step
+  (:meth:`Hydraulics.drained_faces`), so the virtual column only transmits pressure;
 
 * the riser column (:mod:`mpdlib.plant.wellsim.riser`)::
 
@@ -164,6 +165,7 @@ class Hydraulics:
         self.L0 = self._end_L[0]
         self.th0 = self._end_thermal[0]
         self.p_gas = self.string.gas_pressure(riser.p0)
+        self.rho_pit_g = float(mud.density(riser.p0, temperature.t_surface)) * g
         self.k_dsv = self.string.dsv_k(mud.rho_ref) if self.string.valve == "dsv" else 0.0
         # bit face: nozzles, the DSV and the density at the bit (half cell below the last string node)
         self.fb = grid.bit_face
@@ -265,7 +267,21 @@ class Hydraulics:
         return F0, (F1 - F0) / (dq * rho0)
 
     # ---- implicit Euler step ---------------------------------------------------------
-    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, old_top, Cp, Cm):
+    def drained_faces(self, y):
+        """Wet fraction of each face's path, and of the top face's, for the string-top variable ``y``.
+
+        The part of a face's path in the drained length holds only virtual mud: the face's
+        friction and yield capacity are scaled by its wet fraction, and its inertia too
+        (down to a thousandth), so that the virtual column only transmits pressure.
+        """
+        ell = max(-y, 0.0) / self.rho_pit_g
+        z = self.grid.z_cell
+        ns = self.grid.n_string
+        frac = np.ones(self.P)
+        frac[:ns - 1] = np.clip((z[1:ns] - ell) / (z[1:ns] - z[:ns - 1]), 0.0, 1.0)
+        return frac, float(np.clip((z[0] - ell) / z[0], 0.0, 1.0))
+
+    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, old_top, Cp, Cm, drained=None):
         """Residual ``R(x)``, banded Jacobian and stick flags of the implicit-Euler equations at ``x``."""
         P = self.P
         y, w_t = x[0], x[1]
@@ -274,6 +290,13 @@ class Hydraulics:
         rho = self.c0 + self.c1 * p
         M, p_out, dM, dpout = self.riser.state(h)
         F, dF = self.friction(w, rho, slope=True)
+        I, I_top = self.I, self.I_top
+        if drained is not None:
+            frac, frac_top = drained
+            F *= frac
+            dF *= frac
+            I = np.maximum(frac, 1e-3) * self.I
+            I_top = max(frac_top, 1e-3) * self.I_top
         R = np.empty(self.N)
         ab = self._ab0.copy()
         # string top: compartment and top face
@@ -281,8 +304,10 @@ class Hydraulics:
         ab[2, 0] = self.A_s / self.g * inv_dt if y < 0.0 else 0.0
         col, dcol = self._top_column(p[0])
         Ft, dFt = self._top_friction(w_t, rho[0], slope=True)
-        R[1] = self.I_top * (w_t - wt_old) * inv_dt + Ft - (self.p_gas + y - p[0] + col)
-        ab[2, 1] = self.I_top * inv_dt + dFt
+        if drained is not None:
+            Ft, dFt = drained[1] * Ft, drained[1] * dFt
+        R[1] = I_top * (w_t - wt_old) * inv_dt + Ft - (self.p_gas + y - p[0] + col)
+        ab[2, 1] = I_top * inv_dt + dFt
         ab[1, 2] = 1.0 - dcol
         # cells
         w_up = self._w_up
@@ -295,12 +320,12 @@ class Hydraulics:
         p_d[:-1] = p[1:]
         p_d[-1] = p_out
         rho_d[:-1] = rho[1:]                                # rho_d[-1] = 0 (b = 0 on the last face)
-        Dp = p - p_d + self.ga * rho + self.gb * rho_d + self.g0 + self.I * w_old * inv_dt
+        Dp = p - p_d + self.ga * rho + self.gb * rho_d + self.g0 + I * w_old * inv_dt
         S = np.maximum(Dp - Cp, 0.0) - np.maximum(-Dp - Cm, 0.0)
         s = ((Dp > Cp) | (Dp < -Cm)).astype(float)
-        R[3:2 * P + 2:2] = self.I * w * inv_dt + F - S
+        R[3:2 * P + 2:2] = I * w * inv_dt + F - S
         ab[3, 2:2 * P + 2:2] = -s * (1.0 + self.ga * self.c1)          # d(mom_f)/d(p_f)
-        ab[2, 3:2 * P + 2:2] = self.I * inv_dt + dF
+        ab[2, 3:2 * P + 2:2] = I * inv_dt + dF
         ab[1, 4:2 * P + 2:2] = -s[:-1] * (-1.0 + self.gb[:-1] * self.c1)  # d(mom_f)/d(p_{f+1})
         ab[1, 2 * P + 2] = s[-1] * dpout                                   # d(mom_last)/d(h)
         # riser
@@ -339,7 +364,11 @@ class Hydraulics:
         x[0], x[1], x[2:2 * P + 2:2], x[3:2 * P + 2:2], x[2 * P + 2] = y0, wt0, p, w, h
         inv_dt = 1.0 / dt
         Cp, Cm = self.thresholds(rest_time, dsv_shut)
-        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm)
+        drained = None
+        if y_old < 0.0:                     # the drained length at the start of the step holds no mud
+            drained = self.drained_faces(y_old)
+            Cp, Cm = Cp * drained[0], np.where(np.isinf(Cm), Cm, Cm * drained[0])
+        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm, drained)
         scale = np.ones(self.N)
         scale[2:2 * P + 2:2] = dt / self.cap
         scale[0] = self.g * dt / self.A_s
