@@ -140,12 +140,18 @@ class Hydraulics:
         self.gb = g * (b - self.c1 * g * b * b / 2.0)
         self.g0 = -g * mud.rho_ref * mud.alpha * (M_u - M_d)
         hb = (mud.tau_y, mud.K, mud.n, q_eps)
-        self.fric = SegmentFriction(grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha, *hb, law=law)
-        self.seg_face, self.seg_node = grid.seg_face, grid.seg_node
+        top = grid.half_top
+        n_top = len(top[0])
+        # the face segments, then the top half cell's as face P (from the top boundary to node 0)
+        self.fric = SegmentFriction(*(np.concatenate([a, t]) for a, t in zip(
+            (grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha), top)), *hb, law=law)
+        self.seg_face = np.concatenate([grid.seg_face, np.full(n_top, P)])
+        self.seg_node = np.concatenate([grid.seg_node, np.zeros(n_top, dtype=int)])
+        self._w_ext = np.empty(P + 1)
         self.q_eps = q_eps
         # yield capacity per face (Pa) and per unit of yield stress (for the gel)
-        self.C = np.bincount(self.seg_face, weights=self.fric.capacity, minlength=P)
-        self.C_unit = np.bincount(self.seg_face, weights=self.fric.capacity_per_stress, minlength=P)
+        self.C = np.bincount(self.seg_face, weights=self.fric.capacity, minlength=P + 1)[:P]
+        self.C_unit = np.bincount(self.seg_face, weights=self.fric.capacity_per_stress, minlength=P + 1)[:P]
         # end reconstructions: string top (0), inside the string above the nozzles (1), BHP (2)
         self._end_cells = np.array([0, grid.n_string - 1, grid.n_string])
         z_e = np.array([0.0, geometry.total_depth, geometry.total_depth])
@@ -158,8 +164,6 @@ class Hydraulics:
         self._ends = SegmentFriction(*(np.concatenate([h[j] for h in halves]) for j in range(4)), *hb, law=law)
         self._end_cap = np.where(self._end_idx == 0, 0.0, self._ends.capacity)   # top half: viscous only
         # the top face: from the top boundary (z = 0) to the first cell
-        top = grid.half_top
-        self._top = SegmentFriction(*top, *hb, law=law)
         self.I_top = float(np.sum(top[0] / top[1]))
         self.A_s = float(top[1][0])
         self.L0 = self._end_L[0]
@@ -228,20 +232,24 @@ class Hydraulics:
             Cm[self.fb] = np.inf
         return Cp, Cm
 
-    def friction(self, w, rho, slope=False):
+    def friction(self, w, rho, slope=False, w_t=0.0):
         """Viscous face friction ``sign(w) F_v`` (Pa), and optionally its slope (Pa s/kg).
 
         The nozzle loss and the DSV's open-flow loss are part of the bit face's ``F_v``.
+        Element ``P`` of the arrays is the top face (half cell above node 0) at the flow ``w_t``.
         """
         rs = rho[self.seg_node]
-        qs = w[self.seg_face] / rs
+        w_ext = self._w_ext
+        w_ext[:-1] = w
+        w_ext[-1] = w_t
+        qs = w_ext[self.seg_face] / rs
         if not slope:
-            F = np.bincount(self.seg_face, weights=self.fric.viscous(qs, rs), minlength=self.P)
+            F = np.bincount(self.seg_face, weights=self.fric.viscous(qs, rs), minlength=self.P + 1)
         else:
             dq = 1e-6 * (np.abs(qs) + self.q_eps)
             f01 = self.fric.viscous(np.stack((qs, qs + dq)), rs)     # value and forward difference at once
-            F = np.bincount(self.seg_face, weights=f01[0], minlength=self.P)
-            dF = np.bincount(self.seg_face, weights=(f01[1] - f01[0]) / (dq * rs), minlength=self.P)
+            F = np.bincount(self.seg_face, weights=f01[0], minlength=self.P + 1)
+            dF = np.bincount(self.seg_face, weights=(f01[1] - f01[0]) / (dq * rs), minlength=self.P + 1)
         rho_b = self.bit_density(rho)
         k = self.k_noz + self.k_dsv
         F[self.fb] += k * w[self.fb] * abs(w[self.fb]) / rho_b
@@ -256,15 +264,6 @@ class Hydraulics:
         L = self.L0                                      # negative: from node 0 up to z = 0
         col = rho0 * L + self.c1 * self.g * rho0 * L * L / 2.0 + self.th0
         return -self.g * col, -self.g * self.c1 * (L + self.c1 * self.g * L * L / 2.0)
-
-    def _top_friction(self, w_t, rho0, slope=False):
-        q = w_t / rho0
-        if not slope:
-            return float(np.sum(self._top.viscous(np.full(self._top.L.shape, q), rho0)))
-        dq = 1e-6 * (abs(q) + self.q_eps)
-        f01 = self._top.viscous(np.array([[q], [q + dq]]) * self._ones[:1], rho0)
-        F0, F1 = float(np.sum(f01[0])), float(np.sum(f01[1]))
-        return F0, (F1 - F0) / (dq * rho0)
 
     # ---- implicit Euler step ---------------------------------------------------------
     def drained_faces(self, y):
@@ -289,7 +288,9 @@ class Hydraulics:
         y_old, wt_old = old_top
         rho = self.c0 + self.c1 * p
         M, p_out, dM, dpout = self.riser.state(h)
-        F, dF = self.friction(w, rho, slope=True)
+        F, dF = self.friction(w, rho, slope=True, w_t=w_t)
+        Ft, dFt = F[-1], dF[-1]
+        F, dF = F[:-1], dF[:-1]
         I, I_top = self.I, self.I_top
         if drained is not None:
             frac, frac_top = drained
@@ -303,7 +304,6 @@ class Hydraulics:
         R[0] = (self.top_mass(y) - self.top_mass(y_old)) * inv_dt - (w_in - w_t)
         ab[2, 0] = self.A_s / self.g * inv_dt if y < 0.0 else 0.0
         col, dcol = self._top_column(p[0])
-        Ft, dFt = self._top_friction(w_t, rho[0], slope=True)
         if drained is not None:
             Ft, dFt = drained[1] * Ft, drained[1] * dFt
         R[1] = I_top * (w_t - wt_old) * inv_dt + Ft - (self.p_gas + y - p[0] + col)
@@ -419,7 +419,7 @@ class Hydraulics:
             Cs[self.fb] += self.crack
         for _ in range(self.MAX_ITER):
             rho = self.c0 + self.c1 * p
-            F = self.friction(w, rho) + Cs
+            F = self.friction(w, rho)[:-1] + Cs
             p_d = np.append(p[1:], p_out)
             rho_d = np.append(rho[1:], 0.0)
             R = -(p - p_d + self.ga * rho + self.gb * rho_d + self.g0 - F)
@@ -431,9 +431,9 @@ class Hydraulics:
 
     def steady_top(self, p, w_in):
         """String-top variable ``y`` of a steady state: ``p_virtual - p_gas`` (negative if the string has drained)."""
-        rho0 = self.c0[0] + self.c1 * p[0]
         col, _ = self._top_column(p[0])
-        return p[0] - col + self._top_friction(w_in, rho0) - self.p_gas
+        F_top = self.friction(np.zeros(self.P), self.density(p), w_t=w_in)[-1]
+        return p[0] - col + F_top - self.p_gas
 
     # ---- reconstructions at the ends -----------------------------------------------------
     def end_pressures(self, p, w, w_in):

@@ -279,12 +279,14 @@ class SegmentFriction:
         self.sixteen_over_a = 16.0 / a
         self.inv_A2 = 1.0 / (self.A * self.A)
 
-    def _wall_stress(self, aq, idx=None):
-        slot = self.slot if idx is None else self.slot[idx]
-        tau_N = self.K * ((self.shear_per_q if idx is None else self.shear_per_q[idx]) * aq) ** self.n
+    def _wall_stress(self, aq):
+        tau_N = self.K * (self.shear_per_q * aq) ** self.n
         if self._laws is None:
-            return (self.c_yield if idx is None else self.c_yield[idx]) * self.tau_y + tau_N
-        return np.where(slot, self._laws[1].wall_stress(tau_N, self.tau_y), self._laws[0].wall_stress(tau_N, self.tau_y))
+            return self.c_yield * self.tau_y + tau_N
+        out = np.empty_like(tau_N)
+        for law, idx in zip(self._laws, (~self.slot, self.slot)):
+            out[..., idx] = law.wall_stress(tau_N[..., idx], self.tau_y)
+        return out
 
     def _viscous_magnitude(self, aq, rho):
         tau_w = self._wall_stress(aq)
