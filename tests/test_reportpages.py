@@ -32,12 +32,12 @@ def _stop(min_bar, after_bar):
 
 
 def test_pump_stop_sentences_follow_the_numbers():
-    s = pump_stop_sentences({"agr": _stop(-1.0, 1e-4), "ors": _stop(5.0, -2e-3)}, 3000.0, 1800.0, 1.013)
-    assert "below the rig pressure" in s["tail"] and "back at its value before the stop" in s["tail"]
-    assert s["limit"] == ", -1.0 and 5.0 bar during the pump stop"
+    s = pump_stop_sentences({"agr": _stop(0.02, 1e-4), "ors": _stop(5.0, -2e-3)}, 3000.0, 1800.0, 1.013)
+    assert "falls below the rig pressure (1.013 bar)" in s["standpipe"]
+    assert "back at its value before the stop" in s["tail"]
     s = pump_stop_sentences({"agr": _stop(2.0, 0.5), "ors": _stop(5.0, 0.0)}, 3000.0, 1800.0, 1.013)
-    assert "still falling" in s["tail"] and "1200 s after the restart command" in s["tail"] and "+0.500" in s["tail"]
-    assert s["limit"] == ""
+    assert s["standpipe"] == "stays above the rig pressure"
+    assert "1200 s after the restart command" in s["tail"] and "+0.500" in s["tail"]
 
 
 def test_identifiability_rows_by_hand():

@@ -51,7 +51,9 @@ def test_turbulent_references():
 def test_laminar_checks_of_the_two_muds():
     lam = rheology.laminar_checks(MUDS, WellSimConfig().geometry)
     assert [r["case"] for r in lam["rows"]][-1] == "Newtonian annulus vs exact concentric annulus"
-    assert len(lam["rows"]) == 6 + 2 * len(MUDS)
+    assert len(lam["rows"]) == 6 + 3 * len(MUDS)
+    # the simulator's own (tabulated exact) laminar law agrees with the root-found exact solution
+    assert all(v < 1e-6 for v in lam["exact_law"].values())
     assert lam["hagen_poiseuille"] < 1e-8          # the blend is laminar below Re ~ 900
     assert lam["creeping"] < 1e-12
     assert lam["power_law"] < 1e-9                 # the method is exact for a power law
@@ -64,7 +66,8 @@ def test_laminar_checks_of_the_two_muds():
     assert lam["diameter_ratio"] == pytest.approx(0.1397 / 0.3153, rel=1e-12)
     assert set(lam["metrics"]) == {"hagen_poiseuille_max_rel_err", "power_law_max_rel_err", "bingham_max_rel_err",
                                    "bingham_err_minus_xi4_over_3", "hb_agr_pipe_max_rel_err", "hb_ors_pipe_max_rel_err",
-                                   "annulus_slot_rel_err"}
+                                   "annulus_slot_rel_err", "exact_law_agr_pipe_max_rel_err",
+                                   "exact_law_ors_pipe_max_rel_err"}
     with pytest.raises(ValueError, match="muds"):
         rheology.laminar_checks({}, WellSimConfig().geometry)
 

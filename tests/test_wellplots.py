@@ -45,6 +45,10 @@ def test_well_model_figures():
     runs = {s: tuple(transient.run_flow_program(s, n, 200, Q) for n in (10, 20)) for s in SYSTEMS}
     fig = wellplots.grid_runs(runs)
     assert fig.axes[1].get_ylabel() == "BHP(10) − BHP(20) [bar]"
+    conn = {s: pumpstop.connection_cases(s, 10, Q, 200, 20.0, 120.0, 1000.0) for s in SYSTEMS}
+    fig = wellplots.connection(conn, 20.0, 120.0)
+    assert len(fig.axes) == 8 and len(fig.axes[1].get_lines()) == 3
+    plt.close(fig)
     ramp = {s: pumpstop.pump_stop_run(s, 10, Q, 200, 20.0, 120.0) for s in SYSTEMS}
     fig = wellplots.pump_stop(ramp, 20.0, 120.0)
     assert len(fig.axes) == 6 and _insets(fig) == 0         # no inset for a stop shorter than 400 s

@@ -73,7 +73,8 @@ def well_parameters(n_cells=100, config=None):
                   volume_annulus=i0["volume_annulus"], volume_riser=i0["volume_riser"],
                   wave_transit_agr=i0["wave_transit_time"], wave_transit_ors=info["ors"]["wave_transit_time"],
                   q_eps_lpm=m3s_to_lpm(cfg.q_eps), p0_bar=pa_to_bar(cfg.p0), rho_w=cfg.rho_w, g=cfg.g,
-                  substeps=cfg.substeps)
+                  substeps=cfg.substeps, crack_agr=pa_to_bar(info["agr"]["dsv_crack"] or 0.0),
+                  crack_ors=pa_to_bar(info["ors"]["dsv_crack"] or 0.0))
     return {"geometry": geometry, "sections": sections, "pumps": pumps, "muds": muds, "info": info,
             "config": cfg, "values": values}
 
@@ -187,3 +188,5 @@ class WellModelChapter(Schema):
     q_ref_lpm: float = param(1000.0, "main-pump flow of the calibration and of the pressure profiles", "l/min",
                              lo=0.0, lo_open=True)
     dq_level_lpm: float = param(200.0, "flow imbalance of the level-rate check", "l/min", lo=0.0, lo_open=True)
+    h_low_m: float = param(1000.0, "riser level of the U-tube case of the pump stop (no drill-string valve)", "m",
+                           lo=0.0, hi=2150.0, lo_open=True, hi_open=True)

@@ -164,6 +164,34 @@ def pump_stop(runs, t_stop, t_restart):
     return fig
 
 
+def connection(cases, t_stop, t_restart):
+    """Standpipe, drained string, BHP and p_out through a pump stop, with and without the drill-string valve.
+
+    ``cases``: ``{system: connection_cases(...)}`` of :mod:`~mpdlib.analysis.verification.pumpstop`.
+    """
+    style = {"dsv": ("-", "DSV"), "none": ("--", "no valve"), "none_low": (":", "no valve, low level")}
+    fig, axes = plt.subplots(4, 2, figsize=(10, 9), sharex=True)
+    for j, (s, runs) in enumerate(cases.items()):
+        for k, r in runs.items():
+            ls, label = style[k]
+            t = r["t"]
+            axes[0, j].semilogy(t, bar(r["p_sp"]), ls, color=COL[s], label=label)
+            axes[1, j].plot(t, r["drained"], ls, color=COL[s], label=label)
+            axes[2, j].plot(t, bar(r["bhp"] - r["bhp"][0]), ls, color=COL[s], label=label)
+            axes[3, j].plot(t, bar(r["p_out"] - r["p_out"][0]), ls, color=COL[s], label=label)
+        axes[0, j].set_title(s.upper())
+        for ax, lab in zip(axes[:, j], ("standpipe [bar abs]", "string above the mud [m]", "BHP − BHP(0) [bar]",
+                                         "p_out − p_out(0) [bar]")):
+            ax.set_ylabel(lab)
+            ax.grid(alpha=0.3)
+            ax.axvspan(t_stop, t_restart, color="0.9", zorder=0)
+        axes[3, j].set_xlabel("t [s]")
+        axes[1, j].invert_yaxis()
+    axes[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def pressure_drop_profiles(comparisons, q_lpm):
     """High-fidelity and simplified pressure along depth, and their difference along the annulus.
 

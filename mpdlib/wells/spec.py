@@ -25,10 +25,11 @@ from mpdlib.params import SYSTEMS, WellParams
 from mpdlib.plant.wellsim.config import PumpSpec, WellSimConfig
 from mpdlib.plant.wellsim.fluid import Mud, TemperatureProfile, get_mud
 from mpdlib.plant.wellsim.geometry import WellGeometry
+from mpdlib.plant.wellsim.stringend import GASES, VALVES, StringEnd
 from mpdlib.studies.schema import Schema, param
 from mpdlib.wells.fann import herschel_bulkley
 
-_G, _P, _T, _W = WellGeometry(), PumpSpec(), TemperatureProfile(), WellParams()
+_G, _P, _T, _W, _S = WellGeometry(), PumpSpec(), TemperatureProfile(), WellParams(), StringEnd()
 _MUD = {s: get_mud(s) for s in SYSTEMS}
 
 
@@ -90,6 +91,16 @@ class WellSpec(Schema):
                                   lo_open=True)
     pump_rate_lpm_per_min: float = param(round(units.m3s_to_lpm(_P.rate_max * 60.0), 6), "rate limit of every pump",
                                          "l/min per minute", lo=0.0, lo_open=True)
+    # the string side at rest (mpdlib.plant.wellsim.stringend)
+    string_valve: str = param(_S.valve, "drill-string valve near the bit (dsv), or none: the string U-tubes at rest",
+                              choices=VALVES)
+    dsv_crack_bar: float = param(None, "DSV cracking pressure (empty: sized to hold the U-tube at the start level)",
+                                 "bar", lo=0.0, hi=1000.0, kind="float")
+    string_top_gas: str = param(_S.top_gas, "above a drained string: vacuum (closed pump line) or air (open top)",
+                                choices=GASES)
+    mud_gel_ratio: float = param(_S.gel_ratio, "gel strength after a long rest over the yield stress", lo=1.0, hi=20.0)
+    mud_gel_time_s: float = param(_S.gel_time, "time constant of the gel build-up at rest", "s", lo=0.0, hi=1e6,
+                                  lo_open=True)
     # levels, initial estimate and design-plant truth
     mud_surface_depth_m: dict = param({"agr": 20.0, "ors": 110.0}, "riser mud surface below the rig (the start "
                                       "and design-plant truth level)", "m", lo=0.0, lo_open=True, kind="per_system")
@@ -192,7 +203,13 @@ class WellSpec(Schema):
                         rate_max=units.lpm_to_m3s(rate) / 60.0)
         return WellSimConfig(geometry=self.geometry(), temperature=self.temperature(), main_pump=spec,
                              extraction_pump=spec, fill_pump=spec, p0=_W.p0, rho_w=self.riser_fluid_density_kgm3,
-                             g=_W.g)
+                             g=_W.g, string=self.string_end())
+
+    def string_end(self):
+        """The drill-string valve, the gas above a drained string and the gel (SI)."""
+        crack = None if self.dsv_crack_bar is None else units.bar_to_pa(self.dsv_crack_bar)
+        return StringEnd(valve=self.string_valve, dsv_crack=crack, top_gas=self.string_top_gas,
+                         gel_ratio=self.mud_gel_ratio, gel_time=self.mud_gel_time_s)
 
     def wellsim_kwargs(self, system, q_max_lpm=None):
         """``mud`` and ``config`` of the high-fidelity well of ``system`` (for ``WellSimulator`` and ``friction_curve``)."""

@@ -38,6 +38,11 @@ seabed_temperature_c: 4.0
 geothermal_gradient_k_per_m: 0.03
 pump_q_max_lpm: 2000.0
 pump_rate_lpm_per_min: 1000.0
+# the string side at rest: a drill-string valve (thesis chapter 2), its cracking pressure sized
+# to hold the U-tube at the start level; no gel beyond the yield stress
+string_valve: dsv
+string_top_gas: vacuum
+mud_gel_ratio: 1.0
 # the riser mud levels h = 2130 m (AGR) and 2040 m (ORS) of our reconstructed truth
 mud_surface_depth_m: {agr: 20.0, ors: 110.0}
 # the thesis's initial estimates (tables 6.2, 6.3): h = 2120 / 2020 m, rho_a, F_a

@@ -1,27 +1,36 @@
-"""A stop of the main pump, as at a pipe connection: compressibility lag and trapped pressure.
+"""A stop of the main pump, as at a pipe connection: compressibility lag, trapped pressure, U-tubing.
 
-Two effects the thesis's design model does not have: the compressible mud makes
-the bit flow lag the main pump, and the yield stress traps part of the friction
-pressure after the pump has stopped. :func:`pump_stop_run` commands both pumps
-from ``q_ref`` to zero and back (they follow at their rate limits);
-:func:`pump_stop_summary` measures the lags (:func:`crossing`) and the pressure
-left above the static BHP at the same riser level.
+Effects the thesis's design model does not have: the compressible mud makes the
+bit flow lag the main pump; the yield stress traps part of the friction pressure
+after the pump has stopped; and without a drill-string valve the string U-tubes
+into the annulus. :func:`pump_stop_run` commands both pumps from ``q_ref`` to zero
+and back (they follow at their rate limits); :func:`pump_stop_summary` measures the
+lags (:func:`crossing`) and the pressure left above the static BHP at the same riser
+level; :func:`connection_cases` runs the stop with and without the valve;
+:func:`trapped_sensitivity` repeats it with other regularisation widths, gel and
+laminar laws.
 """
 
 import numpy as np
 
 from mpdlib.plant.wellsim import WellSimulator
 from mpdlib.plant.wellsim.config import check_system
-from mpdlib.units import m3s_to_lpm, pa_to_bar
+from mpdlib.plant.wellsim import WellSimConfig
+from mpdlib.plant.wellsim.stringend import StringEnd
+from mpdlib.units import lpm_to_m3s, m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_int, check_positive, check_real
 
-SERIES_KEYS = ("t", "bhp", "p_out", "q_in", "q_out", "q_bit", "bhp_static", "p_sp", "h")
+SERIES_KEYS = ("t", "bhp", "p_out", "q_in", "q_out", "q_bit", "bhp_static", "p_sp", "h", "drained")
 """Columns of a :func:`pump_stop_run`: time, BHP, p_out, pump rates, bit flow (pit
-conditions), static BHP at the same level (every 10 s, NaN between), standpipe, level."""
+conditions), static BHP at the same level (every 10 s, NaN between), standpipe, level,
+drained length of the string."""
 
 
-def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart):
+def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=None, h0=None):
     """Both pumps at ``q_ref``, commanded to zero over ``[t_stop, t_restart)``, for ``T`` s in 1 s steps.
+
+    ``config`` (a :class:`~mpdlib.plant.wellsim.WellSimConfig`) and ``h0`` (start level, m) default
+    to the simulator's.
 
     Returns
     -------
@@ -34,7 +43,7 @@ def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart):
     T = check_int("T", T, lo=1)
     check_real("t_stop", t_stop, lo=0.0, hi=T, unit="s")
     check_real("t_restart", t_restart, lo=t_stop, hi=T, lo_open=True, unit="s (after t_stop)")
-    sim = WellSimulator(system, n_cells=n_cells)
+    sim = WellSimulator(system, n_cells=n_cells, config=config, h0=h0)
     sim.reset(q_ref, q_ref)
     rows = []
     for k in range(T):
@@ -42,12 +51,14 @@ def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart):
         o = sim.step(1.0, qc, qc)
         st = sim.friction_curve([0.0], h=sim.h)["bhp_static"][0] if (k % 10 == 0 or k == int(t_restart) - 1) else np.nan
         rows.append((o["t"], o["bhp"], o["p_out"], o["q_in"], o["q_out"], o["w_bit"] / sim.rho_pit, st,
-                     o["p_standpipe"], o["h"]))
+                     o["p_standpipe"], o["h"], o["string_drained_m"]))
     a = np.array(rows)
     r = {k: a[:, i] for i, k in enumerate(SERIES_KEYS)}
     ok = np.isfinite(r["bhp_static"])
     r["bhp_static_i"] = np.interp(r["t"], r["t"][ok], r["bhp_static"][ok])
     r["system"] = system
+    r["held_bar"] = pa_to_bar(sim.friction_curve([0.0, lpm_to_m3s(1e-3)], h=sim.h)["friction"][1])
+    r["info"] = sim.info()
     return r
 
 
@@ -122,3 +133,75 @@ def pump_stop_summary(run, q_ref, t_stop, t_restart, settle_s=60.0, ramp_window_
                     f"trapped_pressure_before_restart_{s}_bar": float(r["trapped_end_bar"]),
                     f"standpipe_min_{s}_bar": float(r["standpipe_min_bar"])}
     return r
+
+
+def connection_cases(system, n_cells, q_ref, T, t_stop, t_restart, h_low, base=None):
+    """The pump stop with the drill-string valve, without it, and without it at the low level ``h_low``.
+
+    ``base``: an existing :func:`pump_stop_run` with the default configuration (the DSV), reused.
+
+    Returns
+    -------
+    dict
+        ``{"dsv": run, "none": run, "none_low": run}`` of :func:`pump_stop_run`; the
+        first two start at the thesis level.
+    """
+    check_real("h_low", h_low, lo=0.0, lo_open=True, unit="m")
+    none = WellSimConfig(string=StringEnd(valve="none"))
+    return {"dsv": base if base is not None else pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart),
+            "none": pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=none),
+            "none_low": pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=none, h0=h_low)}
+
+
+def connection_summary(cases, t_restart):
+    """Standpipe, drained length, level rise and trapped pressure of each :func:`connection_cases` run,
+    read at the last second before the restart command ``t_restart``.
+
+    Returns
+    -------
+    dict
+        One dict per case: ``standpipe_rest_bar`` (just before the restart), ``standpipe_min_bar``,
+        ``drained_max_m``, ``level_rise_m`` (over the stop), ``trapped_end_bar`` (BHP above static just
+        before the restart), ``held_bar`` (what the yield stress can hold in the BHP), ``dsv_crack_bar``,
+        ``floor_bar`` (the gas pressure above a drained string).
+    """
+    out = {}
+    for k, r in cases.items():
+        i1 = int(np.searchsorted(r["t"], t_restart)) - 1
+        crack = r["info"]["dsv_crack"]
+        out[k] = dict(standpipe_rest_bar=pa_to_bar(r["p_sp"][i1]), standpipe_min_bar=pa_to_bar(np.min(r["p_sp"])),
+                      drained_max_m=float(np.max(r["drained"])), level_rise_m=float(r["h"][i1] - r["h"][0]),
+                      trapped_end_bar=pa_to_bar(r["bhp"][i1] - r["bhp_static_i"][i1]), held_bar=r["held_bar"],
+                      dsv_crack_bar=None if crack is None else pa_to_bar(crack),
+                      floor_bar=pa_to_bar(r["info"]["p_gas"]))
+    return out
+
+
+SENSITIVITY = (("default: q_eps 1 l/min, exact laminar law, no gel", {}),
+               ("q_eps 0.25 l/min", {"q_eps": lpm_to_m3s(0.25)}),
+               ("q_eps 4 l/min", {"q_eps": lpm_to_m3s(4.0)}),
+               ("gel strength 2 x tau_y (build-up 60 s)", {"string": StringEnd(gel_ratio=2.0, gel_time=60.0)}),
+               ("API RP 13D laminar law", {"laminar": "api"}))
+"""The variants of :func:`trapped_sensitivity`: a label and :class:`WellSimConfig` overrides."""
+
+
+def trapped_sensitivity(system, n_cells, q_ref, T, t_stop, t_restart, variants=SENSITIVITY, base=None):
+    """Trapped pressure just before the restart for each variant of the regularisation, gel and law.
+
+    ``base``: an existing :func:`pump_stop_run` with the default configuration, reused for a
+    variant without overrides.
+
+    Returns
+    -------
+    list of dict
+        ``label``, ``trapped_end_bar``, ``held_bar`` (the yield capacity seen in the BHP) and
+        ``bhp_after_bar`` (BHP at the end minus at the start).
+    """
+    rows = []
+    for label, kw in variants:
+        r = (base if base is not None and not kw else
+             pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=WellSimConfig(**kw)))
+        s = pump_stop_summary(r, q_ref, t_stop, t_restart)
+        rows.append(dict(label=label, trapped_end_bar=s["trapped_end_bar"], held_bar=r["held_bar"],
+                         bhp_after_bar=s["bhp_after_bar"]))
+    return rows

@@ -122,7 +122,8 @@ def laminar_checks(muds, geometry):
         chapter's table; ``hagen_poiseuille``, ``creeping``, ``power_law``,
         ``bingham``, ``bingham_minus_xi4_over_3``, ``annulus_slot`` (max relative
         errors); ``hb`` with ``{system: {"max", "max_xi_055"}}`` (all speeds, and where
-        ``tau_y/tau_w <= 0.55``); ``bingham_xi`` and ``bingham_err`` (arrays);
+        ``tau_y/tau_w <= 0.55``) for the API form; ``exact_law`` ``{system: max}`` for the
+        simulator's tabulated exact law; ``bingham_xi`` and ``bingham_err`` (arrays);
         ``metrics`` (the chapter's metric names).
     """
     if not isinstance(muds, dict) or not muds:
@@ -168,6 +169,17 @@ def laminar_checks(muds, geometry):
         rows.append(_row(f"{s.upper()} mud in the drill pipe vs exact HB",
                          f"V 0.01–3 m/s, τ_y/τ_w {xis.min():.2f}–{xis.max():.2f}", hb[s]["max"]))
         rows.append(_row("… where τ_y/τ_w ≤ 0.55", f"V {V_all[xis <= 0.55].min():.2g}–3 m/s", hb[s]["max_xi_055"]))
+    # 4b. the simulator's laminar law (the tabulated exact solution) against the root-found exact law
+    sim_err = {}
+    for s, m in muds.items():
+        law = rh.ExactLaminar(m.n, 0)
+        errs = []
+        for V in V_all:
+            te = hb_exact_wall_stress(V, geometry.pipe_id, m.tau_y, m.K, m.n)
+            tN = m.K * rh.wall_shear_rate(V, geometry.pipe_id, rh.geometry_factor(m.n, 0)) ** m.n
+            errs.append(abs(float(law.wall_stress(tN, m.tau_y)) / te - 1))
+        sim_err[s] = float(max(errs))
+        rows.append(_row(f"{s.upper()} mud, the simulator's laminar law vs exact HB", "V 0.01–3 m/s", sim_err[s]))
     # 5. Newtonian annulus (slot approximation) vs the exact concentric annulus at the well's ratio
     kappa = geometry.pipe_od / geometry.casing_id
     Ro, Ri, Gp = 0.5 * geometry.casing_id, 0.5 * geometry.pipe_od, 1.0
@@ -178,10 +190,11 @@ def laminar_checks(muds, geometry):
                    bingham_max_rel_err=bing_max, bingham_err_minus_xi4_over_3=float(bing_dev))
     metrics.update({f"hb_{s}_pipe_max_rel_err": hb[s]["max"] for s in muds})
     metrics["annulus_slot_rel_err"] = float(ann_err)
+    metrics.update({f"exact_law_{s}_pipe_max_rel_err": v for s, v in sim_err.items()})
     return {"rows": rows, "hagen_poiseuille": float(hp_err), "creeping": float(creep_err),
             "power_law": float(pl_err), "bingham": bing_max, "bingham_minus_xi4_over_3": float(bing_dev),
             "bingham_xi": bing[:, 0], "bingham_err": bing[:, 1], "hb": hb, "annulus_slot": float(ann_err),
-            "diameter_ratio": float(kappa), "metrics": metrics}
+            "diameter_ratio": float(kappa), "exact_law": sim_err, "metrics": metrics}
 
 
 def turbulent_checks(Re=None):
