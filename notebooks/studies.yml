@@ -204,7 +204,7 @@ chapters:
       and vanishes at zero flow; with BHP missing below 400 l/min (about 1650 s without BHP) the estimate is
       off, yet the true deviation is smaller.
     notebook: control.md
-    parameters: {system: ors, scenario: connection, feedforward_compare: true}
+    parameters: {system: ors, scenario: connection, feedforward_compare: true, physics_sensitivity: true}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-summary:
     title: "Control summary: KPIs of every closed-loop run and the thesis's claims"

@@ -73,8 +73,28 @@ def test_the_notebooks_parameters_cell_is_the_schemas(schema, notebook):
 def test_the_chapter_keeps_its_parameters_names_and_defaults():
     assert ControlChapter.defaults() == dict(
         system="agr", well="thesis", well_overrides={}, scenario="tracking", step_every_measured_s=1000.0, step_every_estimated_s=1000.0,
-        q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False, tau_c_s=300.0,
-        t_end_s=None, seed=1, wellsim_cells=100)
+        q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False,
+        physics_sensitivity=False, tau_c_s=300.0, t_end_s=None, seed=1, wellsim_cells=100)
+
+
+def test_the_physics_sensitivity_reruns_the_measured_connection_with_well_overrides():
+    from mpdlib.studies.controlchapter import SENSITIVITY, run_sensitivity, sensitivity_plan, sensitivity_rows
+    assert sensitivity_plan(ControlChapter.from_params(**CONN)) == {}
+    cfg = ControlChapter.from_params(**CONN, physics_sensitivity=True, well_overrides={"mud_n": 0.7})
+    sp = sensitivity_plan(cfg)
+    assert list(sp) == [k for k, _, _ in SENSITIVITY]
+    base = plan(cfg)["measured"]
+    for k, label, over in SENSITIVITY:
+        lab, kw = sp[k]
+        assert lab == label and kw["well_overrides"] == {"mud_n": 0.7, **over}
+        assert {**kw, "well_overrides": base["well_overrides"]} == base     # only the well differs
+    with pytest.raises(ValueError, match="physics_sensitivity"):
+        ControlChapter.from_params(system="ors", physics_sensitivity=True)    # tracking: refused
+    fake = lambda **kw: type("R", (), {"metrics": {"max_abs_dev_bar": len(kw["well_overrides"]), "iae_bar_s": 1.0,
+                                                   "max_abs_dev_after_ramp_up_bar": 2.0}})()
+    sens = run_sensitivity(cfg, fake)
+    rows = sensitivity_rows({"measured": fake(well_overrides={})}, sens, run_labels(cfg))
+    assert rows[0][0].endswith("(the run above)") and rows[0][1] == 0 and [r[1] for r in rows[1:]] == [2, 2, 3, 2, 2]
 
 
 def test_a_tracking_chapter_runs_measured_and_estimated_bhp_with_their_own_steps():

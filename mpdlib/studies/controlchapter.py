@@ -7,7 +7,9 @@ that differ in the BHP the controller acts on:
   own set-point step interval;
 * connection (thesis 8.2): on measured BHP, on estimated BHP, and on estimated BHP
   with no mud-pulse BHP below ``bhp_min_flow_lpm`` (gated); with
-  ``feedforward_compare`` each of them again with the friction feed-forward.
+  ``feedforward_compare`` each of them again with the friction feed-forward; with
+  ``physics_sensitivity`` the measured-BHP run again with other gel, smoothing and
+  laminar-law settings of the well (:func:`sensitivity_plan`).
 
 :class:`ControlChapter` is the page's schema (its ``parameters`` cell is generated
 from it). Runs are keyed by stable identifiers (:data:`RUN_KEYS`: ``measured``,
@@ -68,14 +70,17 @@ class ControlChapter(Schema):
                                     "l/min", lo=0.0, lo_open=True, used_if=_CONN)
     feedforward_compare: bool = param(False, "also run the connection with the friction feed-forward",
                                       used_if=_CONN)
+    physics_sensitivity: bool = param(False, "also rerun the measured-BHP connection with other gel, smoothing and "
+                                      "laminar-law settings of the well, and without the drill-string valve",
+                                      used_if=_CONN)
     tau_c_s: float = _as_in_control("tau_c_s")
     t_end_s: float = _as_in_control("t_end_s")
     seed: int = _as_in_control("seed")
     wellsim_cells: int = _as_in_control("wellsim_cells")
 
     def check(self):
-        """Every run of the plan must be a valid closed-loop study."""
-        for kw in plan(self).values():
+        """Every run of the plan and of the sensitivity must be a valid closed-loop study."""
+        for kw in [*plan(self).values(), *(kw for _, kw in sensitivity_plan(self).values())]:
             ControlConfig.from_params(**kw)
 
 
@@ -106,6 +111,46 @@ def plan(cfg):
         if cfg.feedforward_compare:
             runs.update({k + FF_SUFFIX: {**v, "feedforward": True} for k, v in list(runs.items())})
     return {k: {**base, **v} for k, v in runs.items()}
+
+
+SENSITIVITY = (("q_eps_025", "q_ε = 0.25 l/min", {"sim_q_eps_lpm": 0.25}),
+               ("q_eps_4", "q_ε = 4 l/min", {"sim_q_eps_lpm": 4.0}),
+               ("gel_2", "gel strength 2 τ_y (build-up 60 s)", {"mud_gel_ratio": 2.0, "mud_gel_time_s": 60.0}),
+               ("api", "API RP 13D laminar law", {"sim_laminar_law": "api"}),
+               ("no_dsv", "no drill-string valve", {"string_valve": "none"}))
+"""The physics-sensitivity variants of the measured-BHP connection: key, label, well-file overrides."""
+
+
+def sensitivity_plan(cfg):
+    """``{key: (label, keyword arguments of run_control)}``: the measured-BHP run with each :data:`SENSITIVITY`
+    variant's well-file fields on top of the chapter's ``well_overrides`` (empty unless ``physics_sensitivity``)."""
+    if cfg.scenario != "connection" or not cfg.physics_sensitivity:
+        return {}
+    base = plan(cfg)["measured"]
+    return {k: (label, {**base, "well_overrides": {**(cfg.well_overrides or {}), **over}})
+            for k, label, over in SENSITIVITY}
+
+
+def run_sensitivity(cfg, runner=None):
+    """Run :func:`sensitivity_plan`: ``{key: (label, result)}``."""
+    if runner is None:
+        from mpdlib.studies.control import run_control as runner
+    return {k: (label, runner(**kw)) for k, (label, kw) in sensitivity_plan(cfg).items()}
+
+
+def sensitivity_rows(runs, sens, labels):
+    """Table rows of the sensitivity: the chapter's measured-BHP run, then each variant.
+
+    Columns: variant, largest deviation [bar], from the ramp-up on [bar], IAE [bar s].
+    """
+    def row(label, m):
+        return [label, m["max_abs_dev_bar"], m["max_abs_dev_after_ramp_up_bar"], m["iae_bar_s"]]
+    return ([row(f"{labels['measured']} (the run above)", runs["measured"].metrics)]
+            + [row(label, r.metrics) for label, r in sens.values()])
+
+
+SENSITIVITY_HEADERS = ["variant (measured BHP)", "largest deviation [bar]", "from the ramp-up on [bar]",
+                       "IAE [bar·s]"]
 
 
 def run_labels(cfg):

@@ -25,6 +25,7 @@ from mpdlib.params import SYSTEMS, WellParams
 from mpdlib.plant.wellsim.config import PumpSpec, WellSimConfig
 from mpdlib.plant.wellsim.fluid import Mud, TemperatureProfile, get_mud
 from mpdlib.plant.wellsim.geometry import WellGeometry
+from mpdlib.plant.wellsim.rheology import LAMINAR_LAWS
 from mpdlib.plant.wellsim.stringend import GASES, VALVES, StringEnd
 from mpdlib.studies.schema import Schema, param
 from mpdlib.wells.fann import herschel_bulkley
@@ -101,6 +102,11 @@ class WellSpec(Schema):
     mud_gel_ratio: float = param(_S.gel_ratio, "gel strength after a long rest over the yield stress", lo=1.0, hi=20.0)
     mud_gel_time_s: float = param(_S.gel_time, "time constant of the gel build-up at rest", "s", lo=0.0, hi=1e6,
                                   lo_open=True)
+    # settings of the high-fidelity simulator for this well (model choices, not the well's physics)
+    sim_q_eps_lpm: float = param(round(units.m3s_to_lpm(WellSimConfig().q_eps), 6), "flow below which the viscous "
+                                 "friction is continued linearly to zero", "l/min", lo=0.0, hi=50.0, lo_open=True)
+    sim_laminar_law: str = param(WellSimConfig().laminar, "laminar wall stress: exact Herschel–Bulkley, or API RP "
+                                 "13D's approximation", choices=LAMINAR_LAWS)
     # levels, initial estimate and design-plant truth
     mud_surface_depth_m: dict = param({"agr": 20.0, "ors": 110.0}, "riser mud surface below the rig (the start "
                                       "and design-plant truth level)", "m", lo=0.0, lo_open=True, kind="per_system")
@@ -203,7 +209,8 @@ class WellSpec(Schema):
                         rate_max=units.lpm_to_m3s(rate) / 60.0)
         return WellSimConfig(geometry=self.geometry(), temperature=self.temperature(), main_pump=spec,
                              extraction_pump=spec, fill_pump=spec, p0=_W.p0, rho_w=self.riser_fluid_density_kgm3,
-                             g=_W.g, string=self.string_end())
+                             g=_W.g, string=self.string_end(), q_eps=units.lpm_to_m3s(self.sim_q_eps_lpm),
+                             laminar=self.sim_laminar_law)
 
     def string_end(self):
         """The drill-string valve, the gas above a drained string and the gel (SI)."""
