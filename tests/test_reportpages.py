@@ -55,3 +55,11 @@ def test_identifiability_rows_by_hand():
     ratio["needed_pct"][(CONSTANT, "continuous")] = 2.0
     nq, hf = page.ratio_texts(ratio, 0.004, {"continuous": 0.001, "delayed": 0.002})
     assert "from a ratio of 2 %, 5× the design plant's" in nq and "0.100 % (continuous)" in hf
+
+
+def test_low_flow_verdict_has_a_band_around_its_threshold():
+    from mpdlib.report.estimationpage import low_flow_verdict
+    assert low_flow_verdict(2.6, 1.0).startswith("**confirmed**, the low-flow error is the larger by 2.6×")
+    assert low_flow_verdict(1.4, 1.0).startswith("**not confirmed**")
+    for r in (1.6, 2.0, 2.05, 2.4):          # the ratios on both sides of 2 that flipped with the laminar law
+        assert low_flow_verdict(r, 1.0).startswith("**partly confirmed**: the low-flow error is")

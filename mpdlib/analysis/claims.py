@@ -18,6 +18,10 @@ from dataclasses import dataclass
 
 from mpdlib.studies.schema import Schema, param
 
+LOW_FLOW_LARGE = 2.0
+"""A low-flow BHP error this many times the high-flow error is "large" (thesis 7.2.1); within 25 % of it the
+verdict is partial (``differs`` here, "partly confirmed" on the chapter pages)."""
+
 
 class MissingInput(KeyError):
     """A metric a claim needs is not in the chapters' metrics files."""
@@ -106,11 +110,16 @@ def _delayed_steady(m):
 def _low_flow(m):
     lo = get(m, "delayed-wellsim-agr", "bhp_max_below_80lpm_bar")
     hi = get(m, "delayed-wellsim-agr", "bhp_max_high_flow_bar")
-    return (f"max BHP error {lo:.2f} bar below 80 l/min against {hi:.2f} bar at ≥ 400 l/min",
-            "confirmed" if lo > 2 * hi else "contradicted",
-            "The linear friction through zero misses the yield-stress friction most at low flow." if lo > 2 * hi else
-            "The linear friction is wrong at low flow, but p_out every second lets h and ρ_a absorb most of it; "
-            "the low-flow error is no larger than at high flow.")
+    r = lo / hi
+    if r > 1.25 * LOW_FLOW_LARGE:
+        verdict, why = "confirmed", "The linear friction through zero misses the yield-stress friction most at low flow."
+    elif r < 0.75 * LOW_FLOW_LARGE:
+        verdict, why = "contradicted", ("The linear friction is wrong at low flow, but p_out every second lets h and "
+                                        f"ρ_a absorb most of it; the low-flow error is only {r:.1f}× the high-flow one.")
+    else:
+        verdict, why = "differs", (f"The low-flow error is {r:.1f}× the high-flow one, close to the "
+                                   f"{LOW_FLOW_LARGE:g}× called large: it rests on the well's low-flow friction law.")
+    return (f"max BHP error {lo:.2f} bar below 80 l/min against {hi:.2f} bar at ≥ 400 l/min", verdict, why)
 
 
 def _pwl(m):

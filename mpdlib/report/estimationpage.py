@@ -7,6 +7,7 @@ Markdown.
 
 import numpy as np
 
+from mpdlib.analysis.claims import LOW_FLOW_LARGE
 from mpdlib.analysis.comparisons import VARIANT_LABELS
 from mpdlib.analysis.metrics import maxabs, rmse
 from mpdlib.report.tables import markdown_table
@@ -100,10 +101,26 @@ def verdicts(p, tab, m):
         lo, hi = m["bhp_max_below_80lpm_bar"], m["bhp_max_high_flow_bar"]
         lines.append(f"Thesis: large BHP errors below about 80 l/min from the linear friction model. Here the largest "
                      f"error below 80 l/min is {lo:.2f} bar against {hi:.2f} bar at 400 l/min and above: "
-                     + (f"**confirmed**, the low-flow error is the larger by {lo / hi:.1f}×." if lo > 2 * hi else
-                        "**not confirmed** at this scale: p_out every second keeps h and ρ_a in check, and the "
-                        "friction the linear model gets wrong at low flow is a few bar at most in this well."))
+                     + low_flow_verdict(lo, hi))
     return "\n\n".join(lines)
+
+
+def low_flow_verdict(lo, hi):
+    """The verdict on the thesis's "large BHP errors below 80 l/min", from the largest errors below 80 l/min
+    (``lo``) and at 400 l/min and above (``hi``), bar.
+
+    Confirmed above 1.25 x :data:`LOW_FLOW_LARGE`, not confirmed below 0.75 x it, and partly confirmed between:
+    there the verdict would tip with the well's low-flow friction law, so it is not called either way.
+    """
+    r = lo / hi
+    if r > 1.25 * LOW_FLOW_LARGE:
+        return f"**confirmed**, the low-flow error is the larger by {r:.1f}×."
+    if r < 0.75 * LOW_FLOW_LARGE:
+        return ("**not confirmed** at this scale: p_out every second keeps h and ρ_a in check, and the "
+                "friction the linear model gets wrong at low flow is a few bar at most in this well.")
+    return (f"**partly confirmed**: the low-flow error is {r:.1f}× the high-flow error, close to the "
+            f"{LOW_FLOW_LARGE:g}× this page calls large, so the verdict rests on the well's low-flow friction "
+            f"(its yield stress and laminar law, {{doc}}`well-model`) and is not called either way.")
 
 
 def high_flow_text(extra):
