@@ -244,3 +244,22 @@ def test_nozzle_loss():
     assert r.nozzle_pressure_drop(0.0167, 1850.0, 3.8e-4, 0.95) == pytest.approx(
         1850 * 0.0167 ** 2 / (2 * 0.95 ** 2 * 3.8e-4 ** 2))
     assert r.nozzle_pressure_drop(-0.01, 1000.0, 3e-4, 0.9) < 0
+
+
+def test_temperature_dependent_rheology():
+    """K(T) = K exp(-a_K (T - T_ref)), tau_y likewise; zero coefficients change nothing."""
+    from mpdlib.plant.wellsim import WellSimulator, get_mud
+    mud = get_mud("ors")
+    hot = mud.with_(k_temp=0.01, tau_y_temp=0.005)
+    ty, K = hot.rheology(120.0)
+    assert ty == pytest.approx(5.0 * np.exp(-0.5), rel=1e-14) and K == pytest.approx(mud.K * np.exp(-1.0), rel=1e-14)
+    assert mud.rheology(120.0) == (mud.tau_y, mud.K)
+    base, warm = WellSimulator("ors", n_cells=40), WellSimulator("ors", mud=hot, n_cells=40)
+    T = base.hyd.T_cell[base.hyd.seg_node]
+    # the yield capacity of each segment follows tau_y(T) at its node
+    assert np.allclose(warm.hyd.fric.capacity, base.hyd.fric.capacity * np.exp(-0.005 * (T - 20.0)), rtol=1e-12)
+    q = np.array([0.0, 1000.0 / 60000])
+    fb, fw = base.friction_curve(q)["friction"][1], warm.friction_curve(q)["friction"][1]
+    assert 0.3 * fb < fw < 0.9 * fb                       # the hot annulus thins the mud
+    same = WellSimulator("ors", mud=mud.with_(k_temp=0.0, tau_y_temp=0.0), n_cells=40)
+    assert same.friction_curve(q)["friction"][1] == fb

@@ -19,7 +19,7 @@ from mpdlib.plant.wellsim import WellSimConfig, WellSimulator
 from mpdlib.plant.wellsim.calibration import BHP_TARGET, FA_TARGET, Q_REF, calibration_report
 from mpdlib.plant.wellsim.stringend import DSV_Q_REF
 from mpdlib.plant.wellsim.config import SYSTEMS, THESIS_LEVEL, check_system
-from mpdlib.units import m3s_to_lpm, pa_to_bar
+from mpdlib.units import lpm_to_m3s, m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_real
 from mpdlib.studies.schema import Schema, param
 
@@ -115,6 +115,24 @@ def steady_profiles(system, n_cells, q, h=None):
     return {"static": static, "steady": steady, "profile_rest": profile_rest, "profile": profile,
             "dsv_loss": dsv, "dsv_crack": sim.hyd.crack if sim.hyd.dsv else 0.0, "z": z, "p": p, "T": T, "compression_pct": (p - m.p_ref) / m.beta * 100,
             "thermal_pct": -m.alpha * (T - m.T_ref) * 100, "mud": m, "system": system, "h": h}
+
+
+def temperature_thinning(system, n_cells, q, k_temp, tau_y_temp):
+    """Annulus friction at ``q`` (m^3/s) and the yield capacity at rest, with the rheology thinning with
+    temperature (``Mud.rheology``) and without, at the thesis level.
+
+    Returns
+    -------
+    dict
+        ``friction_bar``, ``friction_thin_bar``, ``held_bar``, ``held_thin_bar`` (BHP rise at ``q`` and at
+        0.001 l/min) and ``T_bit`` (deg C).
+    """
+    sim = WellSimulator(system, n_cells=n_cells)
+    thin = WellSimulator(system, n_cells=n_cells, mud=sim.mud.with_(k_temp=k_temp, tau_y_temp=tau_y_temp))
+    qs = [0.0, lpm_to_m3s(1e-3), q]
+    f0, f1 = (pa_to_bar(s.friction_curve(qs)["friction"]) for s in (sim, thin))
+    return {"friction_bar": f0[2], "friction_thin_bar": f1[2], "held_bar": f0[1], "held_thin_bar": f1[1],
+            "T_bit": sim.info()["T_bit"], "k_temp": k_temp, "tau_y_temp": tau_y_temp}
 
 
 def circulation_pressures(profiles):

@@ -13,7 +13,13 @@ unknown fields are refused. The fields:
 * fluids: ``riser_fluid_density_kgm3`` (AGR seawater), ``mud_density_kgm3`` (at pit
   conditions), the Herschel–Bulkley rheology ``mud_tau_y_pa``, ``mud_k_pasn``, ``mud_n``
   or the Fann readings ``mud_fann: {r600: .., r300: .., r200: .., r100: .., r6: .., r3: ..}``
-  (API RP 13D, :mod:`mpdlib.wells.fann`), ``mud_bulk_modulus_pa``, ``mud_expansion_per_k``;
+  (API RP 13D, :mod:`mpdlib.wells.fann`), its thinning with temperature ``mud_k_temp_per_k``,
+  ``mud_tau_y_temp_per_k``, ``mud_bulk_modulus_pa``, ``mud_expansion_per_k``;
+* the string side at rest (:mod:`mpdlib.plant.wellsim.stringend`): ``string_valve`` (``dsv`` or
+  ``none``), ``dsv_crack_bar`` (empty: sized to hold the U-tube), ``string_top_gas`` (``vacuum``
+  or ``air``), the gel ``mud_gel_ratio``, ``mud_gel_time_s``;
+* simulator settings: ``sim_q_eps_lpm`` (the viscous friction's linear width at rest),
+  ``sim_laminar_law`` (``exact`` or ``api``);
 * temperature: ``surface_temperature_c``, ``seabed_temperature_c``, ``seabed_depth_m``
   (default: the pump depth), ``geothermal_gradient_k_per_m``;
 * pumps: ``pump_q_max_lpm``, ``pump_rate_lpm_per_min``;

@@ -76,6 +76,10 @@ class WellSpec(Schema):
                         kind="per_system")
     mud_fann: dict = param(None, "Fann 600/300/200/100/6/3 readings (dial degrees) instead of tau_y, K, n",
                            kind="any")
+    mud_k_temp_per_k: dict = param(0.0, "thinning of K with temperature: K(T) = K exp(-a (T - 20 degC))", "1/K",
+                                   lo=0.0, hi=0.05, kind="per_system")
+    mud_tau_y_temp_per_k: dict = param(0.0, "the same for the yield stress", "1/K", lo=0.0, hi=0.05,
+                                       kind="per_system")
     mud_bulk_modulus_pa: dict = param(_per_system("beta"), "mud bulk modulus", "Pa", lo=1e8, kind="per_system")
     mud_expansion_per_k: dict = param(_per_system("alpha"), "mud thermal expansion", "1/K", lo=0.0, hi=5e-3,
                                       kind="per_system")
@@ -231,7 +235,8 @@ class WellSpec(Schema):
             tau_y, K, n = (self.value(f, system) for f in ("mud_tau_y_pa", "mud_k_pasn", "mud_n"))
         return Mud(name=system, rho_ref=self.value("mud_density_kgm3", system),
                    beta=self.value("mud_bulk_modulus_pa", system), alpha=self.value("mud_expansion_per_k", system),
-                   tau_y=tau_y, K=K, n=n)
+                   tau_y=tau_y, K=K, n=n, k_temp=self.value("mud_k_temp_per_k", system),
+                   tau_y_temp=self.value("mud_tau_y_temp_per_k", system))
 
     def level(self, system, which="truth"):
         """Riser mud level above the pump (m): ``"truth"`` (the start and design-plant level) or ``"estimate"``.

@@ -51,6 +51,9 @@ class Mud:
         Reference pressure (Pa), default 1 bar.
     T_ref : float
         Reference temperature (deg C), default 20.
+    k_temp, tau_y_temp : float
+        Temperature coefficients (1/K) of the rheology, ``K(T) = K exp(-k_temp (T - T_ref))``
+        and ``tau_y(T) = tau_y exp(-tau_y_temp (T - T_ref))`` (:meth:`rheology`); default 0.
     """
 
     name: str
@@ -62,6 +65,8 @@ class Mud:
     n: float
     p_ref: float = 1.0e5
     T_ref: float = 20.0
+    k_temp: float = 0.0
+    tau_y_temp: float = 0.0
 
     def __post_init__(self):
         check_real("rho_ref", self.rho_ref, lo=500.0, hi=3000.0, unit="kg/m^3")
@@ -72,6 +77,19 @@ class Mud:
         check_real("n", self.n, lo=0.0, hi=1.0, lo_open=True, unit="")
         check_real("p_ref", self.p_ref, lo=0.0, unit="Pa")
         check_real("T_ref", self.T_ref, lo=-50.0, hi=300.0, unit="degC")
+        check_real("k_temp", self.k_temp, lo=0.0, hi=0.05, unit="1/K")
+        check_real("tau_y_temp", self.tau_y_temp, lo=0.0, hi=0.05, unit="1/K")
+
+    def rheology(self, T):
+        """Herschel–Bulkley ``(tau_y, K)`` at temperature ``T`` (deg C); ``n`` does not change.
+
+        ``K(T) = K exp(-k_temp (T - T_ref))`` and ``tau_y(T) = tau_y exp(-tau_y_temp (T - T_ref))``:
+        the exponential (Arrhenius-type, linearised in T) thinning commonly fitted to HTHP
+        viscometer data of drilling muds (e.g. Alderman et al. 1988, SPE 18035, for water-based
+        muds). The coefficients come from the user's mud; the shipped muds set them to 0.
+        """
+        dT = np.asarray(T, dtype=float) - self.T_ref
+        return self.tau_y * np.exp(-self.tau_y_temp * dT), self.K * np.exp(-self.k_temp * dT)
 
     def density(self, p, T):
         """``rho = rho_ref (1 + (p - p_ref)/beta - alpha (T - T_ref))`` (kg/m^3)."""

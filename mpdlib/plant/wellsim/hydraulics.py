@@ -139,19 +139,19 @@ class Hydraulics:
         self.ga = g * (a + self.c1 * g * a * a / 2.0)
         self.gb = g * (b - self.c1 * g * b * b / 2.0)
         self.g0 = -g * mud.rho_ref * mud.alpha * (M_u - M_d)
-        hb = (mud.tau_y, mud.K, mud.n, q_eps)
         top = grid.half_top
         n_top = len(top[0])
-        # the face segments, then the top half cell's as face P (from the top boundary to node 0)
-        self.fric = SegmentFriction(*(np.concatenate([a, t]) for a, t in zip(
-            (grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha), top)), *hb, law=law)
+        # the face segments, then the top half cell's as face P (from the top boundary to node 0),
+        # each with the rheology at its node's temperature
         self.seg_face = np.concatenate([grid.seg_face, np.full(n_top, P)])
         self.seg_node = np.concatenate([grid.seg_node, np.zeros(n_top, dtype=int)])
+        self.fric = SegmentFriction(*(np.concatenate([a, t]) for a, t in zip(
+            (grid.seg_L, grid.seg_A, grid.seg_Dh, grid.seg_alpha), top)),
+            *mud.rheology(self.T_cell[self.seg_node]), mud.n, q_eps, law=law)
         self._w_ext = np.empty(P + 1)
         self.q_eps = q_eps
         # yield capacity per face (Pa) and per unit of yield stress (for the gel)
         self.C = np.bincount(self.seg_face, weights=self.fric.capacity, minlength=P + 1)[:P]
-        self.C_unit = np.bincount(self.seg_face, weights=self.fric.capacity_per_stress, minlength=P + 1)[:P]
         # end reconstructions: string top (0), inside the string above the nozzles (1), BHP (2)
         self._end_cells = np.array([0, grid.n_string - 1, grid.n_string])
         z_e = np.array([0.0, geometry.total_depth, geometry.total_depth])
@@ -161,7 +161,8 @@ class Hydraulics:
             [temperature.moment(zn, ze) for zn, ze in zip(z_n, z_e)])
         halves = (grid.half_top, grid.half_bit_string, grid.half_bit_annulus)
         self._end_idx = np.concatenate([np.full(len(h[0]), i) for i, h in enumerate(halves)])
-        self._ends = SegmentFriction(*(np.concatenate([h[j] for h in halves]) for j in range(4)), *hb, law=law)
+        self._ends = SegmentFriction(*(np.concatenate([h[j] for h in halves]) for j in range(4)),
+                                     *mud.rheology(self.T_cell[self._end_cells[self._end_idx]]), mud.n, q_eps, law=law)
         self._end_cap = np.where(self._end_idx == 0, 0.0, self._ends.capacity)   # top half: viscous only
         # the top face: from the top boundary (z = 0) to the first cell
         self.I_top = float(np.sum(top[0] / top[1]))
@@ -218,14 +219,13 @@ class Hydraulics:
         """Stick thresholds ``C+`` and ``C-`` of every face (Pa), with the gel of faces at rest.
 
         ``rest_time`` (s per face, ``NaN`` or ``None`` = moving) raises a face's capacity from the
-        yield stress to the gel strength (:meth:`StringEnd.gel_stress`). A shut DSV holds
+        yield stress to the gel strength (:meth:`StringEnd.gel_factor`). A shut DSV holds
         ``dsv_open_margin`` more than an open one.
         """
         Cp = self.C.copy()
         if rest_time is not None and self.string.gel_ratio != 1.0:
             resting = np.isfinite(rest_time)
-            tau_s = self.string.gel_stress(self.mud.tau_y, rest_time[resting])
-            Cp[resting] = self.C_unit[resting] * tau_s
+            Cp[resting] = self.C[resting] * self.string.gel_factor(rest_time[resting])
         Cm = Cp.copy()
         if self.dsv:
             Cp[self.fb] += self.crack + (self.string.dsv_open_margin if dsv_shut else 0.0)

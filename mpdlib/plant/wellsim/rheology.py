@@ -240,7 +240,8 @@ class SegmentFriction:
     """Herschel–Bulkley friction over a set of flow segments, split into yield capacity and viscous part.
 
     Each segment has a length ``L``, flow area ``A``, hydraulic diameter ``D_h`` and geometry
-    index ``alpha``; the mud has ``tau_y, K, n``. The friction of a segment at flow ``q`` is
+    index ``alpha``; the mud has ``tau_y, K, n`` (``tau_y`` and ``K`` may be arrays, one value per
+    segment, for a temperature-dependent rheology). The friction of a segment at flow ``q`` is
 
         F(q) = sign(q) * (C + F_v(|q|)),     C = 4 L c tau_y / D_h,
 
@@ -263,7 +264,9 @@ class SegmentFriction:
         self.A = np.asarray(A, dtype=float)
         self.D_h = np.asarray(D_h, dtype=float)
         alpha = np.asarray(alpha, dtype=float)
-        self.law, self.tau_y, self.K, self.n = law, float(tau_y), float(K), float(n)
+        self.law, self.n = law, float(n)
+        self.tau_y = np.broadcast_to(np.asarray(tau_y, dtype=float), self.L.shape).copy()
+        self.K = np.broadcast_to(np.asarray(K, dtype=float), self.L.shape).copy()
         self.q_eps = float(q_eps)
         G = geometry_factor(n, alpha)
         self.shear_per_q = 8.0 * G / (self.D_h * self.A)          # gamma_w = 8 G V / D_h, V = q/A
@@ -285,7 +288,7 @@ class SegmentFriction:
             return self.c_yield * self.tau_y + tau_N
         out = np.empty_like(tau_N)
         for law, idx in zip(self._laws, (~self.slot, self.slot)):
-            out[..., idx] = law.wall_stress(tau_N[..., idx], self.tau_y)
+            out[..., idx] = law.wall_stress(tau_N[..., idx], self.tau_y[idx])
         return out
 
     def _viscous_magnitude(self, aq, rho):

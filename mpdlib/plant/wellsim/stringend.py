@@ -101,10 +101,10 @@ class StringEnd:
         """
         return self.dsv_open_loss / (rho * DSV_Q_REF ** 2)
 
-    def gel_stress(self, tau_y, rest_time):
-        """Static yield stress after ``rest_time`` s at rest (Pa), ``tau_y (1 + (r - 1)(1 - exp(-t/t_g)))``."""
+    def gel_factor(self, rest_time):
+        """Gel strength over yield stress after ``rest_time`` s at rest, ``1 + (r - 1)(1 - exp(-t/t_g))``."""
         t = np.asarray(rest_time, dtype=float)
-        return tau_y * (1.0 + (self.gel_ratio - 1.0) * -np.expm1(-t / self.gel_time))
+        return 1.0 + (self.gel_ratio - 1.0) * -np.expm1(-t / self.gel_time)
 
     def with_(self, **kw):
         """Copy with fields replaced (validated again); unknown names are refused."""
