@@ -3,8 +3,7 @@
 What is checked, against analytic limits where there are any:
 
 * no pressure in the well goes below the gas pressure above a drained string (the
-  vapour-pressure floor), with or without the drill-string valve, for every stop
-  (a node that the falling mud surface is just passing: by at most 0.1 bar);
+  vapour-pressure floor), with or without the drill-string valve, for every stop;
 * mass is conserved through U-tubing and refilling;
 * a Newtonian string U-tubes to the exact hydrostatic balance with the annulus;
 * the DSV holds the string full and leaves BHP and p_out as they are;
@@ -47,8 +46,7 @@ def test_no_pressure_below_the_floor_and_mass_conserved(system, valve, gas, h0):
     m0 = sim.reset(Q, Q)["mud_mass"]
     out = stop_run(sim)
     sp = np.array([o["p_standpipe"] for o in out])
-    # the standpipe never; a node the mud surface is passing by at most 0.1 bar (its wet fraction is lagged)
-    assert np.all(sp >= floor) and np.all(np.array([o["profile_min"] for o in out]) >= floor - 0.1e5)
+    assert np.all(sp >= floor) and np.all(np.array([o["profile_min"] for o in out]) >= floor - 1.0)
     # the physical string cells (below the drained length) are above the floor
     drained = sim.drained_length()
     full = sim.grid.z_cell[:sim.grid.n_string] > drained + 1e-6
@@ -151,3 +149,21 @@ def test_semismooth_jacobian_against_finite_differences(valve, h0):
         xm[j] -= dx
         col = (hyd._residual_jacobian(xp, *args)[0] - hyd._residual_jacobian(xm, *args)[0]) / (2 * dx)
         assert np.allclose(J[:, j], col, rtol=2e-3, atol=1e-6 * np.max(np.abs(col)) + 1e-9), j
+
+
+def test_nozzle_loss_converges_with_the_grid():
+    """The nozzle loss uses the density at the bit (reconstructed over the half cell): grid-independent to 1e-5 bar.
+
+    With the last string cell's density it moved by 0.01 bar (first order) between 50 and 100 volumes.
+    """
+    losses = []
+    for n in (25, 50, 100, 200):
+        sim = WellSimulator("agr", n_cells=n)
+        o = sim.reset(Q, Q)
+        rho_bit = sim.hyd._c0_bit + sim.hyd.c1 * o["p_bit_string"]          # rho(p, T) at the bit
+        # the bit loss is Bernoulli's at that density, plus the open valve's
+        bernoulli = sim.hyd.k_noz * sim.w[sim.grid.bit_face] ** 2 / rho_bit
+        valve = sim.hyd.crack + sim.config.string.dsv_open_loss * sim.rho_pit / rho_bit
+        assert o["p_bit_string"] - o["bhp"] == pytest.approx(bernoulli + valve, abs=1.0)
+        losses.append(o["p_bit_string"] - o["bhp"])
+    assert max(losses) - min(losses) < 1.0                                    # Pa: 1e-5 bar over 25-200 volumes

@@ -56,8 +56,9 @@ discretised with implicit (backward) Euler over a step ``dt``:
   length keep a virtual column whose weight is exactly ``-y`` (so its mass is
   exactly the drained mass); their pressures are not physical and are reported
   as ``p_gas``. The friction, yield capacity and inertia of each face are scaled
-  by the wet fraction of its path at the start of the step
-  (:meth:`Hydraulics.drained_faces`), so the virtual column only transmits pressure;
+  by the wet fraction of its path, with the drained length predicted to the end
+  of the step from the last top flow (:meth:`Hydraulics.drained_faces`), so the
+  virtual column only transmits pressure;
 
 * the riser column (:mod:`mpdlib.plant.wellsim.riser`)::
 
@@ -174,6 +175,8 @@ class Hydraulics:
         self.k_dsv = self.string.dsv_k(mud.rho_ref) if self.string.valve == "dsv" else 0.0
         # bit face: nozzles, the DSV and the density at the bit (half cell below the last string node)
         self.fb = grid.bit_face
+        self._bit_half = np.where((self.seg_face == self.fb) & (self.seg_node == self.fb))[0]  # string side of the bit face
+        self._C_bit_half = float(self.fric.capacity[self._bit_half].sum())
         self.k_noz = 1.0 / (2.0 * geometry.nozzle_cd ** 2 * geometry.nozzle_area ** 2)
         T_bit = temperature.at(geometry.total_depth)
         self._c0_bit = mud.rho_ref * (1.0 - mud.p_ref / mud.beta - mud.alpha * (T_bit - mud.T_ref))
@@ -210,10 +213,15 @@ class Hydraulics:
         """Content of the string-top compartment: minus the drained mass, ``(A_s/g) min(y, 0)`` (kg)."""
         return self.A_s / self.g * min(y, 0.0)
 
-    def bit_density(self, rho):
-        """Mud density at the bit, extrapolated from the last string node over its half cell."""
+    def bit_density(self, rho, F_half):
+        """Mud density inside the string at the bit: ``rho(p, T_bit)`` with ``p`` reconstructed from the last
+        string node over its half cell (hydrostatics and the friction ``F_half`` of that half cell), as
+        :meth:`end_pressures` does; so the nozzle loss converges with the grid at second order."""
         r = rho[self.fb]
-        return r + (self._c0_bit - self.c0[self.fb]) + self.c1 * self.g * r * self._L_bit
+        L = self._L_bit
+        p_bit = (r - self.c0[self.fb]) / self.c1 + self.g * (r * L + self.c1 * self.g * r * L * L / 2.0
+                                                              + self._end_thermal[1]) - F_half
+        return self._c0_bit + self.c1 * p_bit
 
     def thresholds(self, rest_time=None, dsv_shut=False):
         """Stick thresholds ``C+`` and ``C-`` of every face (Pa), with the gel of faces at rest.
@@ -244,18 +252,21 @@ class Hydraulics:
         w_ext[-1] = w_t
         qs = w_ext[self.seg_face] / rs
         if not slope:
-            F = np.bincount(self.seg_face, weights=self.fric.viscous(qs, rs), minlength=self.P + 1)
+            v = self.fric.viscous(qs, rs)
+            F = np.bincount(self.seg_face, weights=v, minlength=self.P + 1)
         else:
             dq = 1e-6 * (np.abs(qs) + self.q_eps)
             f01 = self.fric.viscous(np.stack((qs, qs + dq)), rs)     # value and forward difference at once
-            F = np.bincount(self.seg_face, weights=f01[0], minlength=self.P + 1)
+            v = f01[0]
+            F = np.bincount(self.seg_face, weights=v, minlength=self.P + 1)
             dF = np.bincount(self.seg_face, weights=(f01[1] - f01[0]) / (dq * rs), minlength=self.P + 1)
-        rho_b = self.bit_density(rho)
+        w_b = w[self.fb]
+        rho_b = self.bit_density(rho, v[self._bit_half].sum() + np.sign(w_b) * self._C_bit_half)
         k = self.k_noz + self.k_dsv
-        F[self.fb] += k * w[self.fb] * abs(w[self.fb]) / rho_b
+        F[self.fb] += k * w_b * abs(w_b) / rho_b
         if not slope:
             return F
-        dF[self.fb] += 2.0 * k * abs(w[self.fb]) / rho_b
+        dF[self.fb] += 2.0 * k * abs(w_b) / rho_b
         return F, dF
 
     def _top_column(self, p0):
@@ -365,8 +376,10 @@ class Hydraulics:
         inv_dt = 1.0 / dt
         Cp, Cm = self.thresholds(rest_time, dsv_shut)
         drained = None
-        if y_old < 0.0:                     # the drained length at the start of the step holds no mud
-            drained = self.drained_faces(y_old)
+        # the drained length, predicted to the end of the step with the top flow of the last step
+        y_pred = y_old + dt * self.g / self.A_s * (w_in - wt_old)
+        if min(y_old, y_pred) < 0.0:
+            drained = self.drained_faces(min(y_pred, 0.0))
             Cp, Cm = Cp * drained[0], np.where(np.isinf(Cm), Cm, Cm * drained[0])
         args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm, drained)
         scale = np.ones(self.N)

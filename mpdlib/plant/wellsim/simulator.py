@@ -311,8 +311,21 @@ class WellSimulator:
         }
 
     def drained_length(self):
-        """Length of string above the mud (m): the drained mass over pit density and pipe area."""
-        return -self.m_top / (self.rho_pit * self.hyd.A_s)
+        """Length of string above the mud (m): where the pressure down the string reaches the gas pressure.
+
+        Along the virtual column of the drained length (top pressure ``p_gas + y``, :mod:`hydraulics
+        <mpdlib.plant.wellsim.hydraulics>`) the pressure rises to ``p_gas`` at the mud surface; linear
+        between the cell centres. 0 while the string is full.
+        """
+        if self.y >= 0.0:
+            return 0.0
+        ns = self.grid.n_string
+        z = np.concatenate([[0.0], self.grid.z_cell[:ns]])
+        p = np.concatenate([[self.hyd.p_gas + self.y], self.p[:ns]])
+        k = int(np.argmax(p >= self.hyd.p_gas))
+        if p[k] < self.hyd.p_gas:            # the whole string is drained
+            return float(self.d)
+        return float(z[k - 1] + (self.hyd.p_gas - p[k - 1]) / (p[k] - p[k - 1]) * (z[k] - z[k - 1]))
 
     def _hydrostatic_density(self):
         """Depth-weighted mean density of annulus and riser, ``int rho dz / (d - h_r + h)``."""
