@@ -151,11 +151,13 @@ def test_mass_balance_and_grid_difference_on_coarse_grids():
 
 
 def test_grid_difference_by_hand():
-    a = {"system": "agr", "series": np.array([[0.0, 1670e5], [1.0, 1672e5], [2.0, 1669e5]])}
-    b = {"system": "agr", "series": np.array([[0.0, 1670.5e5], [1.0, 1671e5], [2.0, 1669e5]])}
+    # columns t, BHP, q_in: the pump stopped at t = 1 s
+    a = {"system": "agr", "series": np.array([[0.0, 1670e5, 0.01], [1.0, 1672e5, 0.0], [2.0, 1669e5, 0.01]])}
+    b = {"system": "agr", "series": np.array([[0.0, 1670.5e5, 0.01], [1.0, 1671e5, 0.0], [2.0, 1669e5, 0.01]])}
     g = transient.grid_difference(a, b)
     assert g["diff_steady_bar"] == pytest.approx(0.5) and g["diff_max_bar"] == pytest.approx(1.0)
     assert g["range_bar"] == pytest.approx(3.0) and g["bhp0_bar"] == pytest.approx(1670.0)
+    assert g["diff_max_stopped_bar"] == pytest.approx(1.0) and g["diff_max_flowing_bar"] == pytest.approx(0.5)
 
 
 def test_timestep_difference_is_first_order():
@@ -237,3 +239,19 @@ def test_pump_stop_summary(stop_run):
 def test_pump_stop_run_refuses_a_restart_before_the_stop():
     with pytest.raises(ValueError, match="t_restart"):
         pumpstop.pump_stop_run("agr", 20, Q, 300, 100.0, 50.0)
+
+
+def test_connection_summary_and_trapped_sensitivity_on_a_coarse_grid():
+    c = pumpstop.connection_cases("agr", 12, Q, 400, 50.0, 300.0, 1000.0)
+    s = pumpstop.connection_summary(c, 300.0)
+    assert set(s) == {"dsv", "none", "none_low"}
+    assert s["dsv"]["dsv_crack_bar"] % 5.0 == 0.0 and s["none"]["dsv_crack_bar"] is None
+    assert s["none"]["reopenings"] == 0 and s["dsv"]["reopenings"] >= 0
+    assert s["none_low"]["drained_max_m"] > 100.0 and s["none_low"]["standpipe_rest_bar"] == s["none_low"]["floor_bar"]
+    assert s["dsv"]["standpipe_min_bar"] >= 1.0 and s["dsv"]["drained_max_m"] == 0.0
+    i = int(np.searchsorted(c["dsv"]["t"], 300.0)) - 1
+    assert s["dsv"]["standpipe_rest_bar"] == pytest.approx(c["dsv"]["p_sp"][i] / 1e5, rel=1e-12)
+    rows = pumpstop.trapped_sensitivity("agr", 12, Q, 400, 50.0, 300.0, variants=pumpstop.SENSITIVITY[:2],
+                                        base=c["dsv"])
+    assert [r["label"] for r in rows] == [v[0] for v in pumpstop.SENSITIVITY[:2]]
+    assert all(0.0 < r["trapped_end_bar"] < r["held_bar"] + 0.05 for r in rows)

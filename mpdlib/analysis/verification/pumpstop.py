@@ -20,10 +20,10 @@ from mpdlib.plant.wellsim.stringend import StringEnd
 from mpdlib.units import lpm_to_m3s, m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_int, check_positive, check_real
 
-SERIES_KEYS = ("t", "bhp", "p_out", "q_in", "q_out", "q_bit", "bhp_static", "p_sp", "h", "drained")
+SERIES_KEYS = ("t", "bhp", "p_out", "q_in", "q_out", "q_bit", "bhp_static", "p_sp", "h", "drained", "dsv_open")
 """Columns of a :func:`pump_stop_run`: time, BHP, p_out, pump rates, bit flow (pit
 conditions), static BHP at the same level (every 10 s, NaN between), standpipe, level,
-drained length of the string."""
+drained length of the string, and whether a drill-string valve is open (1) or shut (0)."""
 
 
 def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=None, h0=None):
@@ -51,7 +51,7 @@ def pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=None, h0=
         o = sim.step(1.0, qc, qc)
         st = sim.friction_curve([0.0], h=sim.h)["bhp_static"][0] if (k % 10 == 0 or k == int(t_restart) - 1) else np.nan
         rows.append((o["t"], o["bhp"], o["p_out"], o["q_in"], o["q_out"], o["w_bit"] / sim.rho_pit, st,
-                     o["p_standpipe"], o["h"], o["string_drained_m"]))
+                     o["p_standpipe"], o["h"], o["string_drained_m"], float(o["dsv_open"])))
     a = np.array(rows)
     r = {k: a[:, i] for i, k in enumerate(SERIES_KEYS)}
     ok = np.isfinite(r["bhp_static"])
@@ -163,17 +163,23 @@ def connection_summary(cases, t_restart):
         One dict per case: ``standpipe_rest_bar`` (just before the restart), ``standpipe_min_bar``,
         ``drained_max_m``, ``level_rise_m`` (over the stop), ``trapped_end_bar`` (BHP above static just
         before the restart), ``held_bar`` (what the yield stress can hold in the BHP), ``dsv_crack_bar``,
-        ``floor_bar`` (the gas pressure above a drained string).
+        ``floor_bar`` (the gas pressure above a drained string), ``standpipe_fall_100s_bar`` (over the
+        last 100 s before the restart) and ``reopenings`` (times the DSV opened again while the main pump
+        was at zero; 0 without a valve).
     """
     out = {}
     for k, r in cases.items():
         i1 = int(np.searchsorted(r["t"], t_restart)) - 1
+        i0 = max(0, int(np.searchsorted(r["t"], r["t"][i1] - 100.0)))
+        stop = (r["t"] > r["t"][0]) & (r["t"] < t_restart) & (r["q_in"] == 0.0)
         crack = r["info"]["dsv_crack"]
         out[k] = dict(standpipe_rest_bar=pa_to_bar(r["p_sp"][i1]), standpipe_min_bar=pa_to_bar(np.min(r["p_sp"])),
                       drained_max_m=float(np.max(r["drained"])), level_rise_m=float(r["h"][i1] - r["h"][0]),
                       trapped_end_bar=pa_to_bar(r["bhp"][i1] - r["bhp_static_i"][i1]), held_bar=r["held_bar"],
                       dsv_crack_bar=None if crack is None else pa_to_bar(crack),
-                      floor_bar=pa_to_bar(r["info"]["p_gas"]))
+                      floor_bar=pa_to_bar(r["info"]["p_gas"]),
+                      standpipe_fall_100s_bar=pa_to_bar(r["p_sp"][i0] - r["p_sp"][i1]),
+                      reopenings=int(np.sum(np.diff(r["dsv_open"][stop]) > 0.5)))
     return out
 
 

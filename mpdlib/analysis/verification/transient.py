@@ -121,8 +121,11 @@ def grid_difference(run, run_fine):
                          f"program and length")
     s = run["system"]
     d_steady, d_max = pa_to_bar(abs(a[0] - b[0])), pa_to_bar(np.max(np.abs(a - b)))
+    stopped = run["series"][:, 2] == 0.0
+    d_stop = pa_to_bar(np.max(np.abs(a - b)[stopped])) if stopped.any() else 0.0
+    d_flow = pa_to_bar(np.max(np.abs(a - b)[~stopped]))
     return {"bhp0_bar": pa_to_bar(a[0]), "diff_steady_bar": d_steady, "range_bar": pa_to_bar(np.ptp(a)),
-            "diff_max_bar": d_max, "diff": a - b,
+            "diff_max_bar": d_max, "diff_max_stopped_bar": d_stop, "diff_max_flowing_bar": d_flow, "diff": a - b,
             "metrics": {f"grid_bhp_diff_steady_{s}_bar": float(d_steady), f"grid_bhp_diff_max_{s}_bar": float(d_max)}}
 
 

@@ -72,7 +72,7 @@ class StringEnd:
     dsv_crack: float = None
     dsv_open_loss: float = bar_to_pa(1.0)
     dsv_close_flow: float = lpm_to_m3s(5.0)
-    dsv_open_margin: float = bar_to_pa(2.0)
+    dsv_open_margin: float = bar_to_pa(5.0)
     top_gas: str = "vacuum"
     p_vapour: float = P_VAPOUR
     gel_ratio: float = 1.0
