@@ -95,6 +95,11 @@ def test_the_physics_sensitivity_reruns_the_measured_connection_with_well_overri
     sens = run_sensitivity(cfg, fake)
     rows = sensitivity_rows({"measured": fake(well_overrides={})}, sens, run_labels(cfg))
     assert rows[0][0].endswith("(the run above)") and rows[0][1] == 0 and [r[1] for r in rows[1:]] == [2, 2, 3, 2, 2]
+    from mpdlib.studies.controlchapter import sensitivity_sentence
+    assert sensitivity_sentence(rows, 1.0).endswith("is the same in every variant.")
+    assert "between 2.00 and 2.00 bar" in sensitivity_sentence(rows, 1.0)
+    rows[2][2] = 0.5
+    assert sensitivity_sentence(rows, 1.0).endswith("changes with the variant: it hangs on the gel model.")
 
 
 def test_a_tracking_chapter_runs_measured_and_estimated_bhp_with_their_own_steps():

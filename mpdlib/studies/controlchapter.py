@@ -149,6 +149,18 @@ def sensitivity_rows(runs, sens, labels):
             + [row(label, r.metrics) for label, r in sens.values()])
 
 
+def sensitivity_sentence(rows, threshold):
+    """The sensitivity paragraph: the spread of the deviation from the ramp-up on over :func:`sensitivity_rows`,
+    and whether the verdict against the thesis's ``threshold`` (bar) is the same in every variant."""
+    devs = [r[2] for r in rows]
+    same = len({d > threshold for d in devs}) == 1
+    return (f"**Does the result hang on the gel model?** The measured-BHP connection again, with the well's "
+            f"smoothing width, gel, laminar law and drill-string valve changed one at a time: the deviation from the "
+            f"ramp-up on lies between {min(devs):.2f} and {max(devs):.2f} bar across the variants "
+            f"({max(devs) - min(devs):.2f} bar apart), so the verdict on the thesis's {threshold:g} bar "
+            + ("is the same in every variant." if same else "changes with the variant: it hangs on the gel model."))
+
+
 SENSITIVITY_HEADERS = ["variant (measured BHP)", "largest deviation [bar]", "from the ramp-up on [bar]",
                        "IAE [bar·s]"]
 
