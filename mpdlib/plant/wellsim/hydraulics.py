@@ -112,7 +112,8 @@ class Hydraulics:
         Width (m^3/s) below which the viscous friction is continued linearly to zero
         (:class:`~mpdlib.plant.wellsim.rheology.SegmentFriction`); the yield capacity is exact.
     string : StringEnd, optional
-        String-top gas pressure, drill-string valve and gel; default: no valve, vacuum at 2.3 kPa.
+        Drill-string valve, gas above a drained string, gel; default ``StringEnd()`` (a DSV whose
+        cracking pressure the simulator sizes, vacuum at the vapour pressure, no gel).
     law : {"exact", "api"}
         Laminar wall-stress law.
     """
@@ -151,7 +152,7 @@ class Hydraulics:
             *mud.rheology(self.T_cell[self.seg_node]), mud.n, q_eps, law=law)
         self._w_ext = np.empty(P + 1)
         self.q_eps = q_eps
-        # yield capacity per face (Pa) and per unit of yield stress (for the gel)
+        # yield capacity per face (Pa): what the face holds at rest, force balance over its segments
         self.C = np.bincount(self.seg_face, weights=self.fric.capacity, minlength=P + 1)[:P]
         # end reconstructions: string top (0), inside the string above the nozzles (1), BHP (2)
         self._end_cells = np.array([0, grid.n_string - 1, grid.n_string])
@@ -194,7 +195,6 @@ class Hydraulics:
         self._p_d = np.empty(P)
         self._rho_d = np.zeros(P)
         self._w_up = np.empty(P)
-        self._ones = np.ones(P)
 
     # ---- pieces -----------------------------------------------------------------
     def density(self, p):
@@ -380,7 +380,9 @@ class Hydraulics:
         y_pred = y_old + dt * self.g / self.A_s * (w_in - wt_old)
         if min(y_old, y_pred) < 0.0:
             drained = self.drained_faces(min(y_pred, 0.0))
-            Cp, Cm = Cp * drained[0], np.where(np.isinf(Cm), Cm, Cm * drained[0])
+            finite = np.isfinite(Cm)                     # the DSV's reverse side stays closed
+            Cp, Cm = Cp * drained[0], Cm.copy()
+            Cm[finite] *= drained[0][finite]
         args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm, drained)
         scale = np.ones(self.N)
         scale[2:2 * P + 2:2] = dt / self.cap

@@ -341,7 +341,7 @@ class WellSimulator:
         -------
         dict
             ``z_string``, ``p_string``: string top (standpipe), cell centres, and
-            just above the nozzles; ``z_annulus``, ``p_annulus``: from the bit
+            just above the nozzles (in a drained length, the gas pressure above the mud); ``z_annulus``, ``p_annulus``: from the bit
             (BHP) up the annulus cell centres to the pump (p_out), the riser mud
             column to its surface, and the seawater column (AGR) or the air (ORS)
             to the rig; all depths in m below the rig, pressures in Pa.
