@@ -42,7 +42,8 @@ smoothing width decides it. Extra keys: ``string_drained_m``, ``dsv_open``,
 ``n_stuck`` (faces at rest).
 
 Other limitations: single-phase mud everywhere; static temperature field;
-rheology independent of temperature; riser column static (no friction); the drained
+rheology independent of pressure (and of temperature unless the mud's coefficients say
+otherwise, ``Mud.rheology``); riser column static (no friction); the drained
 length of the string is a virtual column (see :mod:`mpdlib.plant.wellsim.hydraulics`).
 """
 
@@ -133,7 +134,9 @@ class WellSimulator:
                 return crack
             imbalance = self.config.p0 - (self.hyd.p_gas + self.hyd.steady_top(p, 0.0))
             crack = max(crack + CRACK_STEP, CRACK_STEP * np.ceil(imbalance / CRACK_STEP))
-        raise ValueError("dsv_crack: no cracking pressure up to 500 bar holds the string full at rest; give one")
+        raise ValueError(f"dsv_crack = None: no cracking pressure up to {crack / 1e5:g} bar holds the string full at "
+                         f"rest at h = {h:g} m; give dsv_crack (a well file's dsv_crack_bar), allowed range "
+                         f"[0, 1000] bar")
 
     # ---- state ----------------------------------------------------------------------
     def _check_level(self, h, t):
