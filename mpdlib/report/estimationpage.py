@@ -110,7 +110,7 @@ def low_flow_verdict(lo, hi):
     (``lo``) and at 400 l/min and above (``hi``), bar.
 
     Confirmed above 1.25 x :data:`LOW_FLOW_LARGE`, not confirmed below 0.75 x it, and partly confirmed between:
-    there the verdict would tip with the well's low-flow friction law, so it is not called either way.
+    there the verdict would tip with the well's low-flow friction law.
     """
     r = lo / hi
     if r > 1.25 * LOW_FLOW_LARGE:
@@ -119,8 +119,8 @@ def low_flow_verdict(lo, hi):
         return ("**not confirmed** at this scale: p_out every second keeps h and ρ_a in check, and the "
                 "friction the linear model gets wrong at low flow is a few bar at most in this well.")
     return (f"**partly confirmed**: the low-flow error is {r:.1f}× the high-flow error, close to the "
-            f"{LOW_FLOW_LARGE:g}× this page calls large, so the verdict rests on the well's low-flow friction "
-            f"(its yield stress and laminar law, {{doc}}`well-model`) and is not called either way.")
+            f"{LOW_FLOW_LARGE:g}× this page calls large; this near the line, which side it falls on depends on the "
+            f"well's low-flow friction (its yield stress and laminar law, {{doc}}`well-model`) more than on the filter.")
 
 
 def high_flow_text(extra):
