@@ -158,6 +158,9 @@ def test_grid_difference_by_hand():
     assert g["diff_steady_bar"] == pytest.approx(0.5) and g["diff_max_bar"] == pytest.approx(1.0)
     assert g["range_bar"] == pytest.approx(3.0) and g["bhp0_bar"] == pytest.approx(1670.0)
     assert g["diff_max_stopped_bar"] == pytest.approx(1.0) and g["diff_max_flowing_bar"] == pytest.approx(0.5)
+    a["series"][2, 1], b["series"][2, 1] = 1669e5, 1667e5          # 2 bar apart, 1 s after the restart
+    assert transient.grid_difference(a, b, restart_window_s=1.0)["diff_max_stopped_bar"] == pytest.approx(2.0)
+    assert transient.grid_difference(a, b, restart_window_s=0.5)["diff_max_flowing_bar"] == pytest.approx(2.0)
 
 
 def test_timestep_difference_is_first_order():

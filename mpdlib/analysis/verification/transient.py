@@ -104,7 +104,7 @@ def mass_balance(run):
             "metrics": {f"mass_rel_err_{run['system']}": float(rel_err)}}
 
 
-def grid_difference(run, run_fine):
+def grid_difference(run, run_fine, restart_window_s=200.0):
     """BHP of two :func:`run_flow_program` runs of the same program on different grids.
 
     Returns
@@ -112,8 +112,10 @@ def grid_difference(run, run_fine):
     dict
         ``bhp0_bar`` (BHP at t = 0 on the first grid), ``diff_steady_bar`` (absolute
         difference at t = 0), ``range_bar`` (BHP range of the first run),
-        ``diff_max_bar`` (largest absolute difference over the run), ``diff`` (Pa,
-        the difference series) and ``metrics``.
+        ``diff_max_bar`` (largest absolute difference over the run), ``diff_max_stopped_bar`` and
+        ``diff_max_flowing_bar`` (the same while the main pump is stopped or restarted less than
+        ``restart_window_s`` ago, and the rest of the time), ``diff`` (Pa, the difference series)
+        and ``metrics``.
     """
     a, b = run["series"][:, 1], run_fine["series"][:, 1]
     if a.shape != b.shape:
@@ -121,9 +123,11 @@ def grid_difference(run, run_fine):
                          f"program and length")
     s = run["system"]
     d_steady, d_max = pa_to_bar(abs(a[0] - b[0])), pa_to_bar(np.max(np.abs(a - b)))
-    stopped = run["series"][:, 2] == 0.0
-    d_stop = pa_to_bar(np.max(np.abs(a - b)[stopped])) if stopped.any() else 0.0
-    d_flow = pa_to_bar(np.max(np.abs(a - b)[~stopped]))
+    t, stopped = run["series"][:, 0], run["series"][:, 2] == 0.0
+    last_stop = np.maximum.accumulate(np.where(stopped, t, -np.inf))
+    rest = t - last_stop <= restart_window_s          # stopped, or restarted less than the window ago
+    d_stop = pa_to_bar(np.max(np.abs(a - b)[rest])) if rest.any() else 0.0
+    d_flow = pa_to_bar(np.max(np.abs(a - b)[~rest]))
     return {"bhp0_bar": pa_to_bar(a[0]), "diff_steady_bar": d_steady, "range_bar": pa_to_bar(np.ptp(a)),
             "diff_max_bar": d_max, "diff_max_stopped_bar": d_stop, "diff_max_flowing_bar": d_flow, "diff": a - b,
             "metrics": {f"grid_bhp_diff_steady_{s}_bar": float(d_steady), f"grid_bhp_diff_max_{s}_bar": float(d_max)}}
