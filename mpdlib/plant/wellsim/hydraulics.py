@@ -36,8 +36,9 @@ discretised with implicit (backward) Euler over a step ``dt``:
   ``C-`` infinite (a check valve). A face at rest holds up to its static
   (gel) capacity. The half cell above the first node carries viscous friction
   only: a closed top cannot pass flow, and with a yield stress there the
-  standpipe pressure at rest would be statically indeterminate. On the last face ``p_d = p_out(h)``. The hydrostatic integral
-  is taken over the two half cells, each with its node's density and the static
+  standpipe pressure at rest would be statically indeterminate. On the last
+  face ``p_d = p_out(h)``. The hydrostatic integral is taken over the two half
+  cells, each with its node's density and the static
   density gradient ``rho' = (rho_ref/beta) g rho - rho_ref alpha dT/dz``:
   ``int rho dz = rho_n L + (rho_ref/beta) g rho_n L^2/2 - rho_ref alpha int (T - T_n) dz``
   over a half cell of length ``L`` from its node (second-order at every face);
