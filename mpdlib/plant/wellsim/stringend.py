@@ -11,9 +11,9 @@ Three choices that decide what a dual-gradient well does when the main pump stop
   when the flow through it falls below ``dsv_close_flow`` (circulation has stopped) and
   then holds up to ``dsv_crack + dsv_open_margin``: the string's U-tube imbalance and
   what the decompressing string still pushes, so it opens only when the pump raises
-  the string pressure again. With
-  ``dsv_crack = None`` it is sized by the simulator to hold the U-tube imbalance at the
-  starting level with the standpipe at the rig pressure, rounded up to the next 5 bar.
+  the string pressure again. With ``dsv_crack = None`` it is sized by the simulator to
+  hold the U-tube imbalance at the starting level with the standpipe at the rig
+  pressure, rounded up to the next 5 bar.
 * **No valve.** The string U-tubes: after a stop, mud falls down the string into the
   annulus until the string column balances the annulus, and the level in the string
   drops below the rig. Above it is vacuum at the vapour pressure ``p_vapour`` (``top_gas
