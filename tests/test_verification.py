@@ -256,5 +256,5 @@ def test_connection_summary_and_trapped_sensitivity_on_a_coarse_grid():
     assert s["dsv"]["standpipe_rest_bar"] == pytest.approx(c["dsv"]["p_sp"][i] / 1e5, rel=1e-12)
     rows = pumpstop.trapped_sensitivity("agr", 12, Q, 400, 50.0, 300.0, variants=pumpstop.SENSITIVITY[:2],
                                         base=c["dsv"])
-    assert [r["label"] for r in rows] == [v[0] for v in pumpstop.SENSITIVITY[:2]]
+    assert [r["label"] for r in rows] == [v[1] for v in pumpstop.SENSITIVITY[:2]]
     assert all(0.0 < r["trapped_end_bar"] < r["held_bar"] + 0.05 for r in rows)

@@ -30,6 +30,7 @@ from mpdlib.analysis.controlkpis import FF_SUFFIX
 from mpdlib.report.metricsjson import write_metrics
 from mpdlib.studies.control import ControlConfig
 from mpdlib.studies.schema import Schema, field_of, param
+from mpdlib.wells.variants import NO_DSV, PHYSICS_VARIANTS
 
 _TRACK, _CONN = {"scenario": ("tracking",)}, {"scenario": ("connection",)}
 
@@ -113,11 +114,7 @@ def plan(cfg):
     return {k: {**base, **v} for k, v in runs.items()}
 
 
-SENSITIVITY = (("q_eps_025", "q_ε = 0.25 l/min", {"sim_q_eps_lpm": 0.25}),
-               ("q_eps_4", "q_ε = 4 l/min", {"sim_q_eps_lpm": 4.0}),
-               ("gel_2", "gel strength 2 τ_y (build-up 60 s)", {"mud_gel_ratio": 2.0, "mud_gel_time_s": 60.0}),
-               ("api", "API RP 13D laminar law", {"sim_laminar_law": "api"}),
-               ("no_dsv", "no drill-string valve", {"string_valve": "none"}))
+SENSITIVITY = PHYSICS_VARIANTS + (NO_DSV,)
 """The physics-sensitivity variants of the measured-BHP connection: key, label, well-file overrides."""
 
 

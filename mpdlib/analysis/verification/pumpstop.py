@@ -15,10 +15,10 @@ import numpy as np
 
 from mpdlib.plant.wellsim import WellSimulator
 from mpdlib.plant.wellsim.config import check_system
-from mpdlib.plant.wellsim import WellSimConfig
-from mpdlib.plant.wellsim.stringend import StringEnd
 from mpdlib.units import lpm_to_m3s, m3s_to_lpm, pa_to_bar
 from mpdlib.validate import check_int, check_positive, check_real
+from mpdlib.wells import load_well
+from mpdlib.wells.variants import NO_DSV, PHYSICS_VARIANTS
 
 SERIES_KEYS = ("t", "bhp", "p_out", "q_in", "q_out", "q_bit", "bhp_static", "p_sp", "h", "drained", "dsv_open")
 """Columns of a :func:`pump_stop_run`: time, BHP, p_out, pump rates, bit flow (pit
@@ -147,7 +147,7 @@ def connection_cases(system, n_cells, q_ref, T, t_stop, t_restart, h_low, base=N
         first two start at the thesis level.
     """
     check_real("h_low", h_low, lo=0.0, lo_open=True, unit="m")
-    none = WellSimConfig(string=StringEnd(valve="none"))
+    none = load_well("thesis", NO_DSV[2]).wellsim_config()
     return {"dsv": base if base is not None else pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart),
             "none": pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=none),
             "none_low": pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=none, h0=h_low)}
@@ -183,17 +183,14 @@ def connection_summary(cases, t_restart):
     return out
 
 
-SENSITIVITY = (("default: q_eps 1 l/min, exact laminar law, no gel", {}),
-               ("q_eps 0.25 l/min", {"q_eps": lpm_to_m3s(0.25)}),
-               ("q_eps 4 l/min", {"q_eps": lpm_to_m3s(4.0)}),
-               ("gel strength 2 x tau_y (build-up 60 s)", {"string": StringEnd(gel_ratio=2.0, gel_time=60.0)}),
-               ("API RP 13D laminar law", {"laminar": "api"}))
-"""The variants of :func:`trapped_sensitivity`: a label and :class:`WellSimConfig` overrides."""
+SENSITIVITY = (("default", "default: q_ε = 1 l/min, exact laminar law, no gel", {}),) + PHYSICS_VARIANTS
+"""The variants of :func:`trapped_sensitivity`: key, label and well-file overrides of the thesis's well."""
 
 
 def trapped_sensitivity(system, n_cells, q_ref, T, t_stop, t_restart, variants=SENSITIVITY, base=None):
     """Trapped pressure just before the restart for each variant of the regularisation, gel and law.
 
+    ``variants``: ``(key, label, well-file overrides)`` of the thesis's well (:mod:`mpdlib.wells.variants`).
     ``base``: an existing :func:`pump_stop_run` with the default configuration, reused for a
     variant without overrides.
 
@@ -204,9 +201,9 @@ def trapped_sensitivity(system, n_cells, q_ref, T, t_stop, t_restart, variants=S
         ``bhp_after_bar`` (BHP at the end minus at the start).
     """
     rows = []
-    for label, kw in variants:
-        r = (base if base is not None and not kw else
-             pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=WellSimConfig(**kw)))
+    for _, label, over in variants:
+        r = (base if base is not None and not over else
+             pump_stop_run(system, n_cells, q_ref, T, t_stop, t_restart, config=load_well("thesis", over).wellsim_config()))
         s = pump_stop_summary(r, q_ref, t_stop, t_restart)
         rows.append(dict(label=label, trapped_end_bar=s["trapped_end_bar"], held_bar=r["held_bar"],
                          bhp_after_bar=s["bhp_after_bar"]))
