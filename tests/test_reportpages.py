@@ -63,3 +63,24 @@ def test_low_flow_verdict_has_a_band_around_its_threshold():
     assert low_flow_verdict(1.4, 1.0).startswith("**not confirmed**")
     for r in (1.6, 2.0, 2.05, 2.4):          # the ratios on both sides of 2 that flipped with the laminar law
         assert low_flow_verdict(r, 1.0).startswith("**partly confirmed**: the low-flow error is")
+
+
+def test_pump_stop_page_tables_and_metrics_follow_the_study():
+    from mpdlib.analysis.verification import pumpstop
+    from mpdlib.plant.wellsim import WellSimulator
+    from mpdlib.report.wellpage import pump_stop_page
+    q = 1000.0 / 60000
+    study = pumpstop.pump_stop_study(("agr", "ors"), 12, q, 400, 50.0, 300.0, 1000.0)
+    info = {s: WellSimulator(s, n_cells=12).info() for s in ("agr", "ors")}
+    page = pump_stop_page(study, info, 400.0, 1.0)
+    heads, rows, nd = page["tables"]["sens.table"]
+    assert len(heads) == 5 and [r[0] for r in rows] == [v[1] for v in pumpstop.SENSITIVITY] and nd == 4
+    trapped = [r[3] for r in rows[:3]]                       # ORS, default and the two smoothing widths
+    assert page["metrics"]["trapped_q_eps_spread_ors_bar"] == max(trapped) - min(trapped)
+    assert page["values"]["spread"]["ors"] == page["metrics"]["trapped_q_eps_spread_ors_bar"]
+    heads, rows, _ = page["tables"]["conn.table"]
+    assert [r[1] for r in rows[:3]] == ["DSV", "no valve", "no valve, h = 1000 m"] and len(rows) == 6
+    assert rows[2][4] == page["metrics"]["string_drained_max_low_level_agr_m"] > 100.0
+    assert page["tables"]["stop.table"][1][1][0] == "ORS"
+    assert page["values"]["h_low"] == 1000.0 and "standpipe" in page["values"] and "tail" in page["values"]
+    assert "pump_stop_bit_flow_lag_down_agr_s" in page["metrics"]

@@ -208,3 +208,22 @@ def trapped_sensitivity(system, n_cells, q_ref, T, t_stop, t_restart, variants=S
         rows.append(dict(label=label, trapped_end_bar=s["trapped_end_bar"], held_bar=r["held_bar"],
                          bhp_after_bar=s["bhp_after_bar"]))
     return rows
+
+
+def pump_stop_study(systems, n_cells, q_ref, T, t_stop, t_restart, h_low):
+    """The well-model chapter's pump-stop runs for each system: the stop with the DSV, the connection cases and
+    the trapped-pressure sensitivity, each run once (the DSV run is shared).
+
+    Returns
+    -------
+    dict
+        ``ramp``, ``stop``, ``conn``, ``csum``, ``sens``: ``{system: ...}`` of :func:`pump_stop_run`,
+        :func:`pump_stop_summary`, :func:`connection_cases`, :func:`connection_summary` and
+        :func:`trapped_sensitivity`; and ``t_stop``, ``t_restart``, ``h_low``.
+    """
+    ramp = {s: pump_stop_run(s, n_cells, q_ref, T, t_stop, t_restart) for s in systems}
+    conn = {s: connection_cases(s, n_cells, q_ref, T, t_stop, t_restart, h_low, base=ramp[s]) for s in systems}
+    return {"ramp": ramp, "stop": {s: pump_stop_summary(ramp[s], q_ref, t_stop, t_restart) for s in systems},
+            "conn": conn, "csum": {s: connection_summary(conn[s], t_restart) for s in systems},
+            "sens": {s: trapped_sensitivity(s, n_cells, q_ref, T, t_stop, t_restart, base=ramp[s]) for s in systems},
+            "t_stop": t_stop, "t_restart": t_restart, "h_low": h_low}
