@@ -84,3 +84,22 @@ def test_pump_stop_page_tables_and_metrics_follow_the_study():
     assert page["tables"]["stop.table"][1][1][0] == "ORS"
     assert page["values"]["h_low"] == 1000.0 and "standpipe" in page["values"] and "tail" in page["values"]
     assert "pump_stop_bit_flow_lag_down_agr_s" in page["metrics"]
+
+
+def test_identifiability_values_by_hand():
+    from mpdlib.report.identpage import excitation_values, telemetry_values
+    emap = {"worst_period_s": 60.0, "period_spread": 3.0, "worst_period_rel": 0.2, "best_period_rel": 0.05}
+    line = {"no_excitation_rel": {"continuous": 0.5}, "min_amplitude_lpm": {
+        ("continuous", "sine"): 10.0, ("continuous", "square"): 8.0, ("delayed", "sine"): 20.0, ("delayed", "square"): 15.0}}
+    op = {"point": {"continuous": {"sigma_bar": 0.1, "rel": 0.02}, "delayed": {"sigma_bar": 0.3, "rel": 0.06}}}
+    v = excitation_values(emap, line, op, {"friction_rel": 0.3})
+    assert v["r0_c_pct"] == 50.0 and v["fric_prior_pct"] == 30.0 and v["amin_d_square"] == 15.0
+    assert v["thesis_d_pct"] == 6.0 and v["thesis_c_bar"] == 0.1 and v["alias"].startswith("A period of twice")
+    assert excitation_values({**emap, "worst_period_s": 90.0}, line, op, {"friction_rel": 0.3})["alias"] == ""
+    rel = {("nom", 0.0): [0.01, 0, 0, 0.03, 0.5], ("nom", 30.0): [0, 0, 0, 0.04], ("nom", 600.0): [0, 0, 0, 0.2]}
+    gate = {"rel": {"nom": {"ungated": 0.1, "gated": 0.2}, "sine": {"ungated": 0.05, "gated": 0.07}}}
+    t = telemetry_values({"rel": rel, "intervals_s": [1.0, 300.0]}, gate,
+                         {"curves": {0.0: {"t_to_target": 600.0}, 30.0: {"t_to_target": 900.0}}}, "nom", "sine")
+    assert (t["tel_1"], t["tel_30"], t["tel_last"], t["tel_30_30"], t["tel_30_600"]) == (1.0, 3.0, 50.0, 4.0, 20.0)
+    assert t["last_interval"] == 300.0 and t["t_cross"] == "600 s (delay 0 s), 900 s (delay 30 s)"
+    assert (t["gate_nom_on"], t["gate_sine_off"]) == (20.0, 5.0)

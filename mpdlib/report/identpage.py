@@ -191,3 +191,34 @@ def ratio_texts(ratio, plant_ratio, high_flow_rel):
         f"(delayed). Both factors, not the larger friction alone, make that case converge.")
     return nq_txt, hf_txt
 
+
+
+def _pct(r):
+    return 100.0 * r
+
+
+def excitation_values(emap, line, op, priors):
+    """The glued values of the excitation section: the bound without excitation, the smallest amplitudes,
+    the map's spread and worst period (with the aliasing sentence) and the thesis's operating point (%)."""
+    r0, a_min, thesis = line["no_excitation_rel"], line["min_amplitude_lpm"], op["point"]
+    alias = ("A period of twice the sampling interval aliases: every sample falls near the same two phases of the "
+             "wave, close to its zero crossings." if abs(emap["worst_period_s"] - 60.0) < 1.0 else "")
+    return dict(r0_c_pct=_pct(r0["continuous"]), fric_prior_pct=_pct(priors["friction_rel"]),
+                amin_c_sine=a_min["continuous", "sine"], amin_c_square=a_min["continuous", "square"],
+                amin_d_sine=a_min["delayed", "sine"], amin_d_square=a_min["delayed", "square"],
+                spread=emap["period_spread"], worst_period=emap["worst_period_s"],
+                worst_pct=_pct(emap["worst_period_rel"]), best_pct=_pct(emap["best_period_rel"]), alias=alias,
+                thesis_c_bar=thesis["continuous"]["sigma_bar"], thesis_c_pct=_pct(thesis["continuous"]["rel"]),
+                thesis_d_bar=thesis["delayed"]["sigma_bar"], thesis_d_pct=_pct(thesis["delayed"]["rel"]))
+
+
+def telemetry_values(tele, gate, realtime, nominal, d_sine):
+    """The glued values of the telemetry section: the bound at 1, 30 s and the last interval on time, at 30 s
+    with two delays, the times to the target, and with and without gating (%)."""
+    tn, g = tele["rel"], gate["rel"]
+    return dict(tel_1=_pct(tn[nominal, 0.0][0]), tel_30=_pct(tn[nominal, 0.0][3]), tel_last=_pct(tn[nominal, 0.0][-1]),
+                last_interval=tele["intervals_s"][-1], tel_30_30=_pct(tn[nominal, 30.0][3]),
+                tel_30_600=_pct(tn[nominal, 600.0][3]),
+                t_cross=", ".join(f"{c['t_to_target']:g} s (delay {d:g} s)" for d, c in realtime["curves"].items()),
+                gate_nom_off=_pct(g[nominal]["ungated"]), gate_nom_on=_pct(g[nominal]["gated"]),
+                gate_sine_off=_pct(g[d_sine]["ungated"]), gate_sine_on=_pct(g[d_sine]["gated"]))
