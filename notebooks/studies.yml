@@ -37,7 +37,7 @@ chapters:
       late. The thesis reports BHP corrections at each arrival, h estimated too low and ρ_a too high, zero BHP
       error at steady flow, and no convergence of F_a.
     notebook: estimation.md
-    parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [friction_variants]}
+    parameters: {system: agr, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [fusion_modes, friction_variants]}
     smoke: {t_end_s: 300.0}
   well-model:
     title: "The high-fidelity well: equations, calibration, verification"
@@ -62,7 +62,7 @@ chapters:
       and ρ_a compensate so that the estimated pressures stay close to the measured ones, and that the errors
       in h and ρ_a grow when the flow is ramped to zero.
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: nominal}
+    parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   continuous-ors:
     title: "ORS against the high-fidelity well, continuous BHP (thesis 7.1)"
@@ -70,7 +70,7 @@ chapters:
       Section 7.1 does the same for ORS (figures 7.3, 7.4): great alterations of h and ρ_a at low flow, BHP
       estimate still close to the measurement, "of little practical use" as a state estimate.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: nominal}
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: nominal}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   delayed-wellsim-agr:
     title: "AGR against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.1)"
@@ -80,7 +80,7 @@ chapters:
       ca 80 l/min", a BHP estimate that lags the truth during the ramp down, and good estimates at higher
       flows.
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [fusion_modes]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   delayed-wellsim-ors:
     title: "ORS against the high-fidelity well, BHP every 30 s and 30 s late (thesis 7.2.3)"
@@ -88,7 +88,7 @@ chapters:
       Section 7.2.3 (figures 7.11, 7.12): the same for ORS; the BHP error is large at low flows and greatest
       when the flow is ramped to zero.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   piecewise-friction-agr:
     title: "AGR with the fitted piecewise-linear friction held fixed (thesis figure 7.7)"
@@ -97,7 +97,7 @@ chapters:
       then estimates only h and ρ_a. "Unfortunately, this friction model does not give the desired improvement
       for the bottom hole pressure estimate at low flows."
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+    parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  friction: piecewise, pwl_breakpoints_lpm: [0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
                  friction_init: fit, fric_std_rel: 0.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
@@ -108,7 +108,7 @@ chapters:
       1250 s and back at 1500 s; the thesis reports large errors in between, because BHP changes fast at low
       flow while the filter runs on p_out alone.
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+    parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_min_flow_lpm: 400.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   high-flow-wellsim-agr:
@@ -117,7 +117,7 @@ chapters:
       Section 7.2.2 (figures 7.9, 7.10): flows never ramped below 800 l/min. The thesis reports better
       pressure estimates even when the flows change rapidly, but h and ρ_a still not accurate.
     notebook: estimation.md
-    parameters: {system: agr, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
+    parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   high-flow-wellsim-ors:
     title: "ORS on the higher-flow profile (thesis 7.2.3, figures 7.13-7.14)"
@@ -125,7 +125,7 @@ chapters:
       Section 7.2.3, figures 7.13 and 7.14: the ORS system on the higher-flow profile; the BHP error is not
       significant, h behaves as anticipated and ρ_a rises through the run.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   outage-pout-ors:
     title: "ORS with p_out absent 1000-1300 s and 2000-2300 s (thesis figure 7.15)"
@@ -134,7 +134,7 @@ chapters:
       thesis finds the filter less accurate, and more so than when BHP is absent in the same windows (figure
       7.16): p_out is the more important measurement.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  pout_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   outage-bhp-ors:
@@ -143,7 +143,7 @@ chapters:
       Section 7.2.3, figure 7.16: BHP absent 1000–1300 s and 2000–2300 s on the higher-flow profile; less
       harmful than the p_out outage of figure 7.15.
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   long-outage-ors:
@@ -152,7 +152,7 @@ chapters:
       Section 7.2.3, figure 7.17: BHP absent 1000–2800 s at several flow levels. "The estimated pressure
       deviates by ca 10 bar at low flows into the well, but shows better performance when the flow is higher."
     notebook: estimation.md
-    parameters: {system: ors, plant: wellsim, flow_profile: levels, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
+    parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: levels, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_outages_s: [[1000.0, 2800.0]], compare: [high_flow, flow_levels]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   switched-filters-agr:

@@ -299,7 +299,7 @@ def test_a_step_without_measurements_changes_nothing():
     m, x0, P0_std, q_std = filter_setup("agr", "linear")
     b = BatchedEKF(m, x0, P0_std, q_std, SIG_POUT, SIG_BHP)
     b.predict(np.tile([0.02, 0.018, 0.0], (R_RUNS, 1)))
-    x, P = b.snapshot()
+    x, P, _ = b.snapshot()
     b.update(z_pout=np.full(R_RUNS, np.nan), z_bhp=None)
     np.testing.assert_array_equal(b.snapshot()[0], x)
     np.testing.assert_array_equal(b.snapshot()[1], P)

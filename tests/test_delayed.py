@@ -189,7 +189,7 @@ def test_stamp_before_the_first_step_refused():
 
 
 def test_bad_mode_and_horizon_refused():
-    with pytest.raises(ValueError, match=r"fusion = 'smooth' is not allowed; choose one of \['drop', 'fresh', 'rollback'\]"):
+    with pytest.raises(ValueError, match=r"fusion = 'smooth' is not allowed; choose one of \['drop', 'fresh', 'pseudo', 'rollback'\]"):
         DelayedFusion(make_ekf("agr"), 30, "smooth")
     with pytest.raises(ValueError, match=r"horizon_steps = -1 is out of range; allowed range \[0, inf\]"):
         DelayedFusion(make_ekf("agr"), -1)

@@ -20,6 +20,9 @@ name                      what it compares
 ``switched_vs_single``    the switched bank against a single EKF (7.3)
 ``compressible``          compressible against incompressible design model, continuous and
                           delayed BHP (assignment item 2)
+``tuning``                the chapter's filter against the thesis's and the other tunings of
+                          :mod:`mpdlib.studies.tuning` (every high-fidelity chapter adds it)
+``fusion_modes``          rollback, drop, fresh and the pseudo-measurement reading of 6.4
 ========================  ==================================================================
 """
 
@@ -124,6 +127,57 @@ def compressible(chapter, res):
     return {"compressible_comparison": comp}, rows
 
 
+TUNING_RUNS = {
+    "thesis's filter": {"design_model": "incompressible", "tuning": "thesis"},
+    "model-error state, constant noise (covariance matching)": {"design_model": "incompressible", "tuning": "bias"},
+    "model-error state, flow-dependent noise (maximum likelihood)": {"design_model": "incompressible",
+                                                                    "tuning": "flow_bias"},
+    "compressible model, flow-dependent noise": {"design_model": "compressible", "tuning": "flow_bias"},
+}
+"""The filters of the ``tuning`` comparison: label -> the study parameters that differ (mpdlib.studies.tuning)."""
+
+TUNING_KEYS = ("bhp_rmse_high_flow_bar", "bhp_rmse_low_flow_bar", "bhp_coverage_2sigma", "h_coverage_2sigma",
+               "rho_coverage_2sigma", "nis_bhp_mean", "nees_mean")
+"""The metrics the ``tuning`` comparison keeps per filter."""
+
+
+def tuning(chapter, res):
+    """The chapter's run against the same run with each filter of :data:`TUNING_RUNS` (high-fidelity well only).
+
+    A filter the chapter cannot run (the compressible model with the switched bank) is left out; one
+    that equals the chapter's own run reuses it. The runs share one recording of the well.
+    """
+    p = chapter.study_params()
+    if p["plant"] != "wellsim":
+        return {}, {}
+    from mpdlib.studies.tuning import resolve
+    cache, runs = {}, {}
+    for label, kw in TUNING_RUNS.items():
+        if kw["design_model"] == "compressible" and (p["estimator_kind"] == "switched" or p["well"] != "thesis"):
+            continue
+        same = kw["design_model"] == p["design_model"] and kw["tuning"] == resolve(StudyConfig.from_params(**p))
+        extra = {} if kw["design_model"] == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
+                                                                 "model_tau_s": None}
+        if kw["tuning"] == "thesis":
+            extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_rw_low_bar=None, bias_std_bar=1.0)
+        elif kw["tuning"] == "bias":
+            extra.update(bias_flow_bar=None, bias_rw_low_bar=None)
+        runs[label] = res if same else run_study(**{**p, **extra, **kw}, cache=cache)
+    metrics = {label: {k: r.metrics[k] for k in TUNING_KEYS} for label, r in runs.items()}
+    return {"tuning_comparison": metrics}, {label: r.table for label, r in runs.items()}
+
+
+def fusion_modes(chapter, res):
+    """The four fusion modes of late BHP on the chapter's run (:mod:`mpdlib.analysis.fusioncompare`)."""
+    from mpdlib.analysis.fusioncompare import best_match, compare_fusion
+    p = {**chapter.study_params(), **TUNING_RUNS["thesis's filter"], "model_beta_pa": None,
+         "model_alpha_per_k": None, "model_tau_s": None, "bias_rw_bar": None, "bias_flow_bar": None,
+         "bias_rw_low_bar": None, "bias_std_bar": 1.0}     # the thesis's filter: what section 6.4 describes
+    p.pop("fusion")
+    rows = compare_fusion(p, cache={})
+    return {"fusion_comparison": rows, "fusion_best_match": best_match(rows)}, rows
+
+
 COMPARISONS = {
     "high_flow": high_flow,
     "flow_levels": flow_levels,
@@ -131,6 +185,8 @@ COMPARISONS = {
     "switched_vs_single": switched_vs_single,
     "compressible": compressible,
     "friction_variants": friction_variants,
+    "tuning": tuning,
+    "fusion_modes": fusion_modes,
 }
 """The comparisons by name, in the order a page shows them."""
 
@@ -158,7 +214,7 @@ def run_comparisons(chapter, res):
     """
     data, extra = {}, {"variants": {}}
     for name, fn in COMPARISONS.items():
-        if name in chapter.compare:
+        if name in chapter.compare or (name == "tuning" and chapter.plant == "wellsim"):
             metrics, data[name] = fn(chapter, res)
             extra.update(metrics)
     return data, extra

@@ -42,6 +42,95 @@ def settle_time(t, err, tol):
     return float(t[i + 1]) if i + 1 < t.size else float("nan")
 
 
+COVERAGE_COLUMNS = {"bhp": ("bhp_est_bar", "bhp_true_bar", "bhp_std_bar"),
+                    "h": ("h_est_m", "h_true_m", "h_std_m"),
+                    "rho": ("rho_est_kgm3", "rho_true_kgm3", "rho_std_kgm3")}
+"""The (estimate, truth, filter std) columns behind each coverage of :func:`coverage`."""
+
+
+def coverage(tab, name, k=2.0, after_s=300.0, mask=None):
+    """Fraction of the steps from ``after_s`` on where the true error lies inside the filter's own ``±k σ``.
+
+    ``|estimate - truth| <= k σ`` over the columns :data:`COVERAGE_COLUMNS` ``[name]``
+    of a results table; ``mask`` (optional, same length) narrows the steps
+    further (e.g. to a flow band). For a consistent filter with Gaussian errors
+    the ``±2σ`` coverage is 0.954. NaN when no step is selected.
+    """
+    if name not in COVERAGE_COLUMNS:
+        raise ValueError(f"name = {name!r}; allowed {sorted(COVERAGE_COLUMNS)}")
+    est, true, std = (np.asarray(tab[c], dtype=float) for c in COVERAGE_COLUMNS[name])
+    t = np.asarray(tab["t_s"], dtype=float)
+    sel = t >= min(after_s, t[-1])
+    if mask is not None:
+        sel &= np.asarray(mask, dtype=bool)
+    e, s = est[sel] - true[sel], std[sel]
+    ok = np.isfinite(e) & np.isfinite(s)
+    return float(np.mean(np.abs(e[ok]) <= k * s[ok])) if ok.any() else float("nan")
+
+
+def normalised_errors(err, P):
+    """NEES ``e^T P^-1 e`` per step of errors ``err (N, m)`` with covariances ``P (N, m, m)``."""
+    err, P = np.asarray(err, dtype=float), np.asarray(P, dtype=float)
+    return np.einsum("ni,ni->n", err, np.linalg.solve(P, err[:, :, None])[:, :, 0])
+
+
+def normalised_innovations(y, S):
+    """NIS ``y^T S^-1 y`` over the finite entries of innovations ``y (..., 2)`` with covariances ``S (..., 2, 2)``.
+
+    Returns ``(nis, dim)``: NaN and 0 where no measurement was fused. The 2 x 2
+    inverse is written out, so a stack of any leading shape needs no LAPACK call.
+    """
+    m = np.isfinite(y)
+    dim = m.sum(axis=-1)
+    yz = np.where(m, y, 0.0)
+    mm = m[..., :, None] & m[..., None, :]
+    Sz = np.where(mm, S, np.eye(2))
+    a, b, c, d = Sz[..., 0, 0], Sz[..., 0, 1], Sz[..., 1, 0], Sz[..., 1, 1]
+    y0, y1 = yz[..., 0], yz[..., 1]
+    nis = (y0 * (d * y0 - b * y1) + y1 * (a * y1 - c * y0)) / (a * d - b * c)
+    return np.where(dim > 0, nis, np.nan), dim
+
+
+def consistency_metrics(t_s, nees, nees_dim, nis, nis_dim, after_s=300.0, nis_bhp=None):
+    """Time-averaged NEES and NIS of one run, from ``after_s`` on.
+
+    Parameters
+    ----------
+    t_s : ndarray (N,)
+    nees : ndarray (N,)
+        NEES of the states with a truth (``nees_dim`` degrees of freedom).
+    nis, nis_dim : ndarray (N,)
+        NIS of each step's update and the number of measurements behind it (NaN / 0 where none).
+
+    Returns
+    -------
+    dict
+        ``nees_mean`` (a consistent filter: ``nees_dim``), ``nees_dim``, ``nees_inside_frac`` (steps
+        inside the one-step two-sided 95 % chi-square band), ``nis_mean_per_dim`` (consistent: 1) and
+        ``nis_inside_frac`` (steps with measurements inside their one-step band); with ``nis_bhp``
+        (N,: the BHP innovation squared over its variance, NaN where no BHP was fused) also
+        ``nis_bhp_mean`` (consistent: 1).
+    """
+    from scipy.stats import chi2
+    t = np.asarray(t_s, dtype=float)
+    after = t >= min(after_s, t[-1])
+    ne = np.asarray(nees, dtype=float)[after]
+    ne = ne[np.isfinite(ne)]
+    lo, hi = chi2.ppf([0.025, 0.975], nees_dim)
+    ni, nd = np.asarray(nis, dtype=float)[after], np.asarray(nis_dim, dtype=float)[after]
+    have = np.isfinite(ni) & (nd > 0)
+    nlo, nhi = chi2.ppf(0.025, nd[have]), chi2.ppf(0.975, nd[have])
+    out = {"nees_mean": float(np.mean(ne)) if ne.size else float("nan"), "nees_dim": int(nees_dim),
+           "nees_inside_frac": float(np.mean((ne >= lo) & (ne <= hi))) if ne.size else float("nan"),
+           "nis_mean_per_dim": float(np.sum(ni[have]) / np.sum(nd[have])) if have.any() else float("nan"),
+           "nis_inside_frac": float(np.mean((ni[have] >= nlo) & (ni[have] <= nhi))) if have.any() else float("nan")}
+    if nis_bhp is not None:
+        nb = np.asarray(nis_bhp, dtype=float)[after]
+        nb = nb[np.isfinite(nb)]
+        out["nis_bhp_mean"] = float(np.mean(nb)) if nb.size else float("nan")
+    return out
+
+
 def estimation_metrics(tab, steady_window_s=120.0, flow_split_lpm=400.0, low_flow_lpm=80.0, windows=(),
                        warmup_s=300.0):
     """Headline metrics of a run (see the chapters for their meaning).
@@ -74,6 +163,10 @@ def estimation_metrics(tab, steady_window_s=120.0, flow_split_lpm=400.0, low_flo
         "h_err_final_m": float(tab["h_est_m"][-1] - tab["h_true_m"][-1]),
         "rho_err_final_kgm3": float(tab["rho_est_kgm3"][-1] - tab["rho_true_kgm3"][-1]),
     }
+    for name in COVERAGE_COLUMNS:
+        m[f"{name}_coverage_2sigma"] = coverage(tab, name, 2.0, warmup_s)
+    m["bhp_coverage_2sigma_high_flow"] = coverage(tab, "bhp", 2.0, warmup_s, tab["q_in_lpm"] >= flow_split_lpm)
+    m["bhp_coverage_2sigma_low_flow"] = coverage(tab, "bhp", 2.0, warmup_s, tab["q_in_lpm"] < flow_split_lpm)
     ep = tab["pout_est_bar"] - tab["pout_true_bar"]
     m["outages"] = []
     for sensor, t0, t1 in windows:

@@ -192,6 +192,8 @@ class BatchedEKF:
         self._x = np.repeat(np.asarray(ekf.x, dtype=float).reshape(n, 1), self.n_runs, axis=1)
         self._P = np.repeat(np.asarray(ekf.P, dtype=float)[:, :, None], self.n_runs, axis=2)
         self._set_Q(np.asarray(ekf.Q, dtype=float))
+        if ekf.noise is not None:
+            self.set_flow_noise(ekf.noise, ekf._q_last)
         self._consts()
         self.last = None
         return self
@@ -242,13 +244,23 @@ class BatchedEKF:
         """Final quantities beyond the state for the metrics (none)."""
         return {}
 
+    noise = None      # a FlowNoise (mpdlib.estimation.processnoise): Q per step from the flow change
+    _q_last = None    # main-pump flow of the last predict, (1,) or (R,), m^3/s
+
+    def set_flow_noise(self, noise, q0):
+        """Let ``Q`` follow the flow change (:class:`~mpdlib.estimation.processnoise.FlowNoise`), from flow ``q0``."""
+        if np.count_nonzero(noise.Q - np.diag(np.diag(noise.Q))):
+            raise ValueError("the flow noise's constant Q must be diagonal for BatchedEKF")
+        self.noise, self._q_last = noise, np.atleast_1d(np.asarray(q0, dtype=float)).copy()
+
     def snapshot(self):
-        """Copy of all runs' state and covariance."""
-        return self._x.copy(), self._P.copy()
+        """Copy of all runs' state and covariance (and the last flow, which the flow noise needs)."""
+        return self._x.copy(), self._P.copy(), None if self._q_last is None else self._q_last.copy()
 
     def restore(self, snap):
         """Reset all runs to a :meth:`snapshot`."""
         self._x, self._P = snap[0].copy(), snap[1].copy()
+        self._q_last = None if snap[2] is None else snap[2].copy()
 
     # --- inputs ------------------------------------------------------------
     def _u(self, u, R=None):
@@ -292,6 +304,9 @@ class BatchedEKF:
         if self.scale[0] != 1.0:
             dh = dh / self.scale[0]
         x[0] += dh if self.dt == 1.0 else self.dt * dh
+        if self.noise is not None:        # Q of this step from the flow change (mpdlib.estimation.processnoise)
+            self._q_diag = self.noise.diagonal(u[0], u[0] - self._q_last)
+            self._q_last = np.array(u[0], dtype=float)
         if self._q_diag is not None:
             if P.flags.c_contiguous:
                 P.reshape(self.n * self.n, -1)[::self.n + 1] += self._q_diag

@@ -47,15 +47,29 @@ class ScaledFilter:
     """
 
     last_kinds = ()
+    noise = None      # a FlowNoise (mpdlib.estimation.processnoise): Q per step from the flow change
+    _q_last = None    # the main-pump flow of the last predict, m^3/s (for the flow change)
+
+    def set_flow_noise(self, noise, q0):
+        """Let ``Q`` follow the flow change (:class:`~mpdlib.estimation.processnoise.FlowNoise`), from flow ``q0``."""
+        self.noise, self._q_last = noise, float(q0)
+
+    def _step_noise(self, u):
+        """Set ``Q`` of this step from the flow change of ``u`` (only with a :attr:`noise`)."""
+        if self.noise is None:
+            return
+        q = float(np.ravel(u)[0])
+        self.Q = self.noise(q, q - self._q_last)
+        self._q_last = q
 
     # --- snapshots for rollback (mpdlib.estimation.fusion) ------------------
     def snapshot(self):
-        """Copy of the filter's state and covariance."""
-        return self.x.copy(), self.P.copy()
+        """Copy of the filter's state and covariance (and the last flow, which the flow noise needs)."""
+        return self.x.copy(), self.P.copy(), self._q_last
 
     def restore(self, snap):
         """Reset the filter to a :meth:`snapshot`."""
-        self.x, self.P = snap[0].copy(), snap[1].copy()
+        self.x, self.P, self._q_last = snap[0].copy(), snap[1].copy(), snap[2]
 
     # --- physical views -------------------------------------------------
     @property
@@ -169,6 +183,7 @@ class AugmentedEKF(ScaledFilter, ExtendedKalmanFilter):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``."""
         S = np.outer(1.0 / self.scale, self.scale)  # chain rule to the scaled state
         self.F = self.model.Fd(self.x_phys, u, self.dt) * S
+        self._step_noise(u)
         super().predict(u)
         self.P = 0.5 * (self.P + self.P.T)
         self.P_prior = self.P.copy()

@@ -1,30 +1,81 @@
-"""Exact fusion of late measurements by rollback and re-propagation (thesis section 6.4).
+"""Fusion of late BHP samples on a fixed grid (thesis section 6.4): exact rollback, and the readings to compare.
 
 The filter runs on a fixed grid ``t_k = k * dt``. The input ``u_k`` is the flow
 held over ``(t_{k-1}, t_k]`` (zero-order hold): it propagates the state into
 step ``k`` and it is the flow the measurements at ``t_k`` see. At every step
 the filter keeps, for a horizon of past steps, the prior ``(x_k^-, P_k^-)``,
-the input ``u_k`` and the measurements fused at step ``k``. When a
-BHP sample stamped at step ``s < k`` arrives at step ``k``, it is added to the
-measurements of step ``s``, the filter is reset to the stored prior of step
-``s`` and steps ``s .. k`` are re-run with their stored inputs and
-measurements. The result equals, to rounding, a filter that received the
-sample on time at step ``s`` (``tests/test_delayed.py`` checks this).
+the input ``u_k`` and the measurements fused at step ``k``.
+
+``"rollback"`` (the default: exact)
+    When a BHP sample stamped at step ``s < k`` arrives at step ``k``, it is
+    added to the measurements of step ``s``, the filter is reset to the stored
+    prior of step ``s`` and steps ``s .. k`` are re-run with their stored inputs
+    and measurements. The result equals, to rounding, a filter that received
+    the sample on time at step ``s`` (``tests/test_delayed.py`` checks this).
 
 The same class drives a single filter (:class:`~mpdlib.estimation.ekf.AugmentedEKF`,
 :class:`~mpdlib.estimation.ukf.AugmentedUKF`, :class:`~mpdlib.estimation.switched.SwitchedEKF`)
 and the batched one (:class:`~mpdlib.estimation.batched.BatchedEKF`, many runs at once):
 a filter only needs ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
-``restore(snap)``. For a batch, the flows ``u`` may differ per run (shape
-``(R, 3)``), a p_out value is absent in a run where it is NaN, and a BHP sample
-may carry a mask of the runs that have it (gating per run).
+``restore(snap)`` (and ``predict_bhp(q_in)`` for ``"pseudo"``). For a batch, the
+flows ``u`` may differ per run (shape ``(R, 3)``), a p_out value is absent in a
+run where it is NaN, and a BHP sample may carry a mask of the runs that have it
+(gating per run).
 
-Two naive alternatives are kept for comparison:
+Three other readings are kept for comparison (:mod:`mpdlib.analysis.fusioncompare`):
 
 ``"drop"``
     late samples are ignored (only on-time samples are fused);
 ``"fresh"``
-    a late sample is fused at its arrival step as if it were current.
+    a late sample is fused at its arrival step as if it were current;
+``"pseudo"``
+    the literal reading of section 6.4: "the kalman filter must use one
+    measurement and one estimated measurement based on the estimated states
+    between each measurement", the measurements being "estimates of the
+    measurements, predicted forward in time from the last measurement was
+    obtained". Between arrivals the filter fuses its own predicted BHP as a
+    measurement; a late sample is moved forward to its arrival step by the
+    change of the filter's BHP estimate since its stamp, and fused there
+    without rollback.
+
+Pseudo mode, one to one
+-----------------------
+With ``h_bhp(x, q)`` the BHP of the design model (eq. 3.4 / 3.7), ``q_k`` the
+main-pump flow of step ``k``, ``R_bhp = sigma_bhp^2`` and ``x_k^-`` the prior
+of step ``k`` (after predict, before the update of step ``k``):
+
+1. at a step ``k`` at which no BHP sample arrives, the update of step ``k``
+   (with the p_out sample, if any) also fuses the pseudo-measurement ::
+
+       z_k = h_bhp(x_k^-, q_k)            with noise variance R_bhp
+
+   (``predict_bhp(q_k)`` evaluated on the prior). For the EKF its innovation
+   ``z_k - h_bhp(x_k^-, q_k)`` is exactly zero: ``x`` is left unchanged, but
+   ``P`` shrinks as if a real BHP sample had been fused; in the BHP direction
+   ``H P^+ H^T = s^2 R_bhp / (s^2 + R_bhp)`` with ``s^2 = H P^- H^T``. That
+   over-confidence is the known flaw of the scheme, and it is what the thesis
+   most likely ran. (The UKF predicts the mean of ``h`` over its sigma points,
+   larger by ``g P_{h rho}`` than ``h(x^-)``; its pseudo innovation is
+   ``-g P_{h rho}``, small but not zero.)
+2. a sample ``z_s`` stamped at step ``s`` that arrives at step ``k > s`` is
+   predicted forward in time and fused at step ``k`` at flow ``q_k``::
+
+       z_fwd = z_s + (h_bhp(x_k^-, q_k) - BHP_hat_s),
+       BHP_hat_s = h_bhp(x_s^+, q_s)
+
+   where ``BHP_hat_s`` is the filter's posterior BHP estimate of step ``s``
+   (kept in the history, so the stamp must lie inside the horizon). Its
+   innovation at step ``k`` is ``z_s - BHP_hat_s``: the surprise the sample
+   carries against what the filter believed at its stamp. A sample of age 0
+   is fused as it is.
+3. at a step where a real sample is fused, no pseudo-measurement is added
+   (for a batch: in the runs that have the sample; the other runs get theirs,
+   so every run fuses one BHP value, ``where(mask, z_fwd, z_k)``).
+
+Stamps obey :func:`check_stamp` as for ``"rollback"``; the filter never rolls
+back (``rollbacks`` stays 0). With BHP at every step and on time there is no
+pseudo step, and ``"pseudo"`` equals ``"rollback"`` exactly
+(``tests/test_fusion_pseudo.py`` checks this and the equations above).
 """
 
 import math
@@ -34,7 +85,10 @@ import numpy as np
 
 from mpdlib.validate import check_choice, check_int, check_positive, check_real
 
-FUSION_MODES = ("rollback", "drop", "fresh")
+FUSION_MODES = ("rollback", "drop", "fresh", "pseudo")
+
+_HORIZON_MODES = ("rollback", "pseudo")
+"""The modes that look a late sample up in the history, so need its stamp inside the horizon."""
 
 
 def horizon_steps(bhp_delay_s, dt):
@@ -51,7 +105,8 @@ def horizon_steps(bhp_delay_s, dt):
 def check_stamp(stamp, k, horizon, mode):
     """Refuse a BHP stamp that is not a whole step in ``[k - horizon, k]`` (and not before 0); return it as int.
 
-    Only ``mode = "rollback"`` needs the sample inside the horizon; every mode refuses a future stamp.
+    Only ``mode = "rollback"`` and ``"pseudo"`` need the sample inside the horizon (they look its step up in
+    the history); every mode refuses a future stamp.
     """
     if isinstance(stamp, bool) or not float(stamp).is_integer():
         raise ValueError(f"BHP stamp {stamp!r} is not a whole step number")
@@ -59,7 +114,7 @@ def check_stamp(stamp, k, horizon, mode):
     age = k - stamp
     if age < 0:
         raise ValueError(f"BHP stamp {stamp} lies in the future of step {k}")
-    if mode == "rollback" and age > min(horizon, k):
+    if mode in _HORIZON_MODES and age > min(horizon, k):
         raise ValueError(f"BHP sample is {age} steps old; horizon_steps = {horizon} "
                          f"(allowed age 0..{min(horizon, k)}), stamp step {stamp}")
     return stamp
@@ -79,11 +134,12 @@ def _runs_with(zm):
 
 
 class _Step:
-    __slots__ = ("prior", "u", "meas")
+    __slots__ = ("prior", "u", "meas", "bhp_post")
 
     def __init__(self, prior, u):
         self.prior, self.u = prior, u  # prior: the filter's snapshot() after predicting into this step
         self.meas = []
+        self.bhp_post = None           # pseudo mode: the posterior BHP estimate at this step's q_in, Pa
 
 
 class DelayedFusion:
@@ -93,11 +149,11 @@ class DelayedFusion:
     ----------
     filt : filter
         The filter it drives (:attr:`filter`): anything with ``predict(u)``, ``update_many(meas)``, ``snapshot()`` and
-        ``restore(snap)`` (module docstring).
+        ``restore(snap)``, and for ``mode = "pseudo"`` also ``predict_bhp(q_in)`` (module docstring).
     horizon_steps : int
         How many past steps are kept; samples older than this are refused
         (see :func:`horizon_steps`).
-    mode : {"rollback", "drop", "fresh"}
+    mode : {"rollback", "drop", "fresh", "pseudo"}
     on_update : callable, optional
         ``on_update(step, filter)`` after every measurement update, including
         the re-runs of a rollback (for innovation statistics).
@@ -106,12 +162,17 @@ class DelayedFusion:
     ----------
     rollbacks : int or numpy.ndarray of int
         Steps at which the filter rolled back; for a batch with masked samples,
-        per run.
+        per run (always 0 except in ``"rollback"``).
     """
 
     def __init__(self, filt, horizon_steps, mode="rollback", on_update=None):
         self.filter = filt
         self.mode = check_choice("fusion", mode, FUSION_MODES)
+        if self.mode == "pseudo" and not callable(getattr(filt, "predict_bhp", None)):
+            raise ValueError(f"fusion = 'pseudo' needs the filter's own BHP prediction predict_bhp(q_in), which "
+                             f"{type(filt).__name__} does not provide (e.g. estimator_kind = 'switched'); "
+                             f"allowed: fusion = 'pseudo' with an AugmentedEKF, AugmentedUKF or BatchedEKF, "
+                             f"or fusion in {[m for m in FUSION_MODES if m != 'pseudo']} with this filter")
         self.horizon = check_int("horizon_steps", horizon_steps, lo=0)
         self.on_update = on_update
         self.k = -1
@@ -144,6 +205,11 @@ class DelayedFusion:
         q = _q_in(u)
         if z_pout is not None:
             rec.meas.append(("pout", z_pout, q))
+        if self.mode == "pseudo":
+            self._add_pseudo(rec, q, bhp)
+            self._update(k, rec.meas)
+            rec.bhp_post = filt.predict_bhp(q)      # BHP_hat_k, for samples stamped at this step
+            return
         late = []
         for stamp, *zm in bhp:
             age = self.k - stamp
@@ -154,6 +220,31 @@ class DelayedFusion:
         self._update(k, rec.meas)
         if late:
             self._rollback(late)
+
+    def _add_pseudo(self, rec, q, bhp):
+        """Add this step's BHP rows in pseudo mode: forwarded real samples, else the pseudo-measurement.
+
+        Evaluated on the prior of this step (after predict, before the update); see the module docstring.
+        """
+        prior = self.filter.predict_bhp(q)          # h_bhp(x_k^-, q_k), Pa: float, or (R,) for a batch
+        n = len(self.hist)
+        have = False
+        for stamp, *zm in bhp:
+            age = self.k - stamp
+            z = zm[0]
+            if age > 0:                             # z_fwd = z_s + (BHP_hat_k^- - BHP_hat_s)
+                z = np.asarray(z, dtype=float) + (prior - self.hist[n - 1 - age].bhp_post)
+                if np.ndim(z) == 0:
+                    z = float(z)
+            runs = _runs_with(zm)
+            if np.ndim(prior) and np.any(np.logical_and(have, runs)):
+                raise ValueError(f"fusion = 'pseudo': two BHP samples arrive at step {self.k} in the same run of "
+                                 f"the batch; allowed: at most one BHP sample per run and step")
+            rec.meas.append(("bhp", z, q, *zm[1:]))
+            have = have | runs
+        if not np.all(have):                        # runs without a real sample: the pseudo-measurement
+            mask = None if np.ndim(have) == 0 else ~np.asarray(have)
+            rec.meas.append(("bhp", prior, q) if mask is None else ("bhp", prior, q, mask))
 
     def _update(self, k, meas):
         self.filter.update_many(meas)

@@ -84,6 +84,8 @@ class SwitchedEKF:
         """Switch to the band of ``u[0]`` (with hand-over), then predict that filter."""
         self._hand_over(self.band(u[0]))
         self.ekf.predict(u)
+        for f in self.filters:             # every filter's flow noise counts the change from the same last flow
+            f._q_last = self.ekf._q_last
 
     def update_many(self, meas):
         """Fuse measurements in the active filter."""

@@ -141,6 +141,7 @@ class AugmentedUKF(ScaledFilter, UnscentedKalmanFilter):
         filterpy's ``predict`` without its final re-draw of ``sigmas_f``, which
         :meth:`update_many` does itself.
         """
+        self._step_noise(u)
         self.compute_process_sigmas(self._dt, u=u)
         x, P = unscented_transform(self.sigmas_f, self.Wm, self.Wc, self.Q)
         self.x, self.P = x, 0.5 * (P + P.T)

@@ -226,3 +226,52 @@ class PiecewiseLinear(FrictionModel):
 
     def from_linear(self, F_a):
         return F_a * self.breakpoints
+
+
+class WithBias(FrictionModel):
+    """A friction model with a model-error state: ``F = F_base(q; theta) + b``.
+
+    ``b`` (Pa) is the part of the BHP that eqs 3.4/3.7 with the base friction
+    cannot explain: the friction's error at the present flow, the transient
+    hydraulics of a ramp, the density and temperature the model leaves out.
+    It enters only the BHP (the friction term of eq. 3.4/3.7), never p_out. The
+    filter carries it as a random walk whose intensity is identified from the
+    innovations (:mod:`mpdlib.studies.tuning`), so that the filter's BHP
+    covariance includes the model's error. Its basis function is 1 and its
+    scale 1 bar, so its state reads in bar.
+
+    Parameters
+    ----------
+    base : FrictionModel
+    """
+
+    def __init__(self, base):
+        if isinstance(base, WithBias):
+            raise ValueError("base is already a WithBias model; one model-error state is enough")
+        self.base = base
+        self.names = tuple(base.names) + ("b",)
+        if hasattr(base, "breakpoints"):
+            self.breakpoints = base.breakpoints
+
+    @property
+    def bias_index(self):
+        """Index of ``b`` among the friction parameters (the last)."""
+        return self.n - 1
+
+    def basis(self, q):
+        phi = self.base.basis(q)
+        return np.concatenate([phi, np.ones(phi.shape[:-1] + (1,))], axis=-1)
+
+    def slope(self, q, theta):
+        return self.base.slope(q, np.asarray(theta, dtype=float)[..., :-1])
+
+    @property
+    def scale(self):
+        return np.r_[self.base.scale, units.PA_PER_BAR]
+
+    def from_linear(self, F_a):
+        return np.r_[self.base.from_linear(F_a), 0.0]
+
+    def fit(self, q, F):
+        """The base model's least-squares fit, with ``b = 0`` (the fit is the model; ``b`` is its error)."""
+        return np.r_[self.base.fit(q, F), 0.0]

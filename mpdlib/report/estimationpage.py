@@ -17,6 +17,73 @@ def _f3(a, b):
     return f"{a:.3f} / {b:.3f}"
 
 
+def _f2(v):
+    """Two decimals, or "—" where there is no value (no step in that band)."""
+    return "—" if v is None or not np.isfinite(v) else f"{v:.2f}"
+
+
+COVERAGE_OK = 0.90
+"""The BHP ±2σ coverage below which a page calls the filter's band over-confident (consistent: 0.954)."""
+
+
+def coverage_verdict(p, m):
+    """Can the operator trust the filter's ±2σ band on this run? One sentence from the coverages."""
+    c = m["bhp_coverage_2sigma"]
+    where = "against the high-fidelity well" if p["plant"] == "wellsim" else "against its own design model"
+    ok = c >= COVERAGE_OK
+    return (f"**Can the BHP band be trusted?** {'Yes' if ok else 'No'}: {where}, the true BHP lies inside the filter's "
+            f"own ±2σ band {100 * c:.0f} % of the time after 300 s (a consistent filter: 95 %; over-confident below "
+            f"{100 * COVERAGE_OK:.0f} %); for h it is {100 * m['h_coverage_2sigma']:.0f} %, for ρ_a "
+            f"{100 * m['rho_coverage_2sigma']:.0f} %.")
+
+
+KICK_VOLUME_M3 = 1.0
+"""The kick-detection guideline the level is judged against: an influx of 1 m³ (SPE-170756)."""
+WINDOW_BAR = 2.5
+"""The MPD pressure window the density is judged against: ±2.5 bar."""
+
+
+def states_usable(p, tab, m, riser_area_m2, tvd_m):
+    """Are h and ρ_a usable as state estimates? Judged by their error and their coverage together (thesis 7.1).
+
+    The level is usable where its RMS error (after 300 s) is below the level change of a 1 m³ influx in the
+    riser (``1 m³ / A``) *and* its ±2σ holds the truth at least 90 % of the time; the density where its RMS error
+    times ``g`` times the bit depth is below the ±2.5 bar window and its coverage holds.
+    """
+    after = tab["t_s"] >= min(300.0, tab["t_s"][-1])
+    eh = rmse((tab["h_est_m"] - tab["h_true_m"])[after])
+    er = rmse((tab["rho_est_kgm3"] - tab["rho_true_kgm3"])[after])
+    dh = KICK_VOLUME_M3 / riser_area_m2
+    dp = er * 9.81 * tvd_m / 1e5
+    h_ok = eh < dh and m["h_coverage_2sigma"] >= COVERAGE_OK
+    r_ok = dp < WINDOW_BAR and m["rho_coverage_2sigma"] >= COVERAGE_OK
+    yes = lambda ok: "**yes**" if ok else "**no**"  # noqa: E731
+    return (f"**Are h and ρ_a usable as state estimates?** The level: {yes(h_ok)}; its RMS error after 300 s is "
+            f"{eh:.2f} m against the {dh:.2f} m that a {KICK_VOLUME_M3:g} m³ influx raises the riser level, and its "
+            f"±2σ holds the truth {100 * m['h_coverage_2sigma']:.0f} % of the time. The density: {yes(r_ok)}; its RMS "
+            f"error is {er:.2f} kg/m³, {dp:.2f} bar of hydrostatic pressure at the bit against the ±{WINDOW_BAR:g} bar "
+            f"window, with a coverage of {100 * m['rho_coverage_2sigma']:.0f} %.")
+
+
+def tuning_text(extra):
+    """The table of the ``tuning`` comparison and one sentence on it."""
+    comp = extra.get("tuning_comparison") or {}
+    if not comp:
+        return ""
+    rows = [[label, _f2(v["bhp_rmse_high_flow_bar"]), _f2(v["bhp_rmse_low_flow_bar"]), _f2(v["bhp_coverage_2sigma"]),
+             _f2(v["h_coverage_2sigma"]), _f2(v["rho_coverage_2sigma"]), _f2(v["nis_bhp_mean"])]
+            for label, v in comp.items()]
+    table = markdown_table(["filter", "BHP RMSE, q_in ≥ 400 [bar]", "BHP RMSE, q_in < 400 [bar]", "BHP in ±2σ",
+                            "h in ±2σ", "ρ_a in ±2σ", "BHP NIS (consistent: 1)"], rows)
+    th = comp.get("thesis's filter")
+    lead = ""
+    if th is not None:
+        lead = (f"The thesis's filter on this run holds the true BHP inside its ±2σ "
+                f"{100 * th['bhp_coverage_2sigma']:.0f} % of the time; the filters with a model-error state, whose "
+                f"noise is identified from training runs on the rig's own data (`mpdlib.studies.tuning`), are these:\n\n")
+    return "**Which tuning tells the truth on this run?** " + lead + table
+
+
 def what_we_ran(p, run_s):
     """The "What we ran" paragraph: plant, sensors, flows, estimator and telemetry of the study ``p`` (a dict)."""
     friction, fit = p["friction"], p["friction_init"] == "fit"
@@ -47,6 +114,14 @@ def what_we_ran(p, run_s):
              if p["plant"] == "wellsim" else
              f"the {p['system'].upper()} design model (eqs 3.2–3.4 / 3.5–3.7) with our reconstructed truth and a flow "
              f"disturbance of 5 l/min on the level")
+    from mpdlib.studies.tuning import resolve
+    from mpdlib.studies.estimation import StudyConfig
+    tun = resolve(StudyConfig.from_params(**{k: v for k, v in p.items() if k in StudyConfig.defaults()}))
+    est += {"thesis": ", tuned as the thesis's (no model-error state)",
+            "bias": ", with a BHP model-error state whose random walk was identified by covariance matching "
+                    "(`mpdlib.studies.tuning`)",
+            "flow_bias": ", with a BHP model-error state whose noise grows with the flow change and at low flow, "
+                         "identified by maximum likelihood from training runs (`mpdlib.studies.tuning`)"}[tun]
     return (f"The plant is {plant}. The sensors add Gaussian noise (σ = {p['sigma_pout_bar']:g} bar on p_out, "
             f"{p['sigma_bhp_bar']:g} bar on BHP). The flows are the reconstructed `{p['flow_profile']}` profile "
             f"×{p['flow_scale']:g} (the thesis's figures are not in its text; see `mpdlib.studies.profiles`). The "
@@ -73,6 +148,12 @@ def results_table(m):
          f"{m['fqref_est_final_bar']:.3f} ± {m['fqref_std_final_bar']:.3f} / "
          + (f"{fq_true:.3f}" if np.isfinite(fq_true or np.nan) else "—")],
         ["BHP samples received / rollbacks", f"{m['n_bhp_arrivals']} / {m['n_rollbacks']}"],
+        ["time inside the filter's ±2σ (after 300 s): BHP / h / ρ_a (consistent: 0.954)",
+         f"{m['bhp_coverage_2sigma']:.2f} / {m['h_coverage_2sigma']:.2f} / {m['rho_coverage_2sigma']:.2f}"],
+        ["BHP inside ±2σ at q_in ≥ 400 / < 400 l/min", f"{_f2(m['bhp_coverage_2sigma_high_flow'])} / "
+                                                         f"{_f2(m['bhp_coverage_2sigma_low_flow'])}"],
+        ["mean NEES of (h, ρ_a) (consistent: 2) / mean NIS per measurement (consistent: 1) / BHP NIS",
+         f"{m['nees_mean']:.3g} / {m['nis_mean_per_dim']:.3g} / {_f2(m.get('nis_bhp_mean'))}"],
     ]
     for o in m["outages"]:
         rows.append([f"during the {o['sensor']} outage {o['t0_s']:g}–{o['t1_s']:g} s: BHP RMSE / max [bar]",

@@ -12,7 +12,8 @@ import numpy as np
 
 from mpdlib import units
 from mpdlib.estimation.fusion import DelayedFusion, horizon_steps
-from mpdlib.model.friction import Q_REF
+from mpdlib.estimation.processnoise import FlowNoise
+from mpdlib.model.friction import Q_REF, WithBias
 from mpdlib.noise import spawn, spawn_runs
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, PLANTS, make_friction, resolve
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
@@ -20,6 +21,10 @@ from mpdlib.studies.loop import Schedule
 from mpdlib.studies.profiles import make_profile
 from mpdlib.wells import derive
 from mpdlib.wells.load import load_well
+
+LOW_FLOW_LPM = 400.0
+"""The thesis's split between low and normal flow (section 7.2.1), l/min: below it the model-error state's
+random walk of ``flow_bias`` is larger (:class:`~mpdlib.estimation.processnoise.FlowNoise`)."""
 
 THESIS_PUMP_LIMIT_LPM = 2000.0
 """The pump limit the reconstructed profiles were written for (table 6.1), l/min."""
@@ -61,10 +66,17 @@ def start_level(cfg):
     return well_spec(cfg).level(cfg.system) if cfg.h_true_m is None else cfg.h_true_m
 
 
-def friction_model(cfg):
-    """The estimator's friction model."""
+def base_friction_model(cfg):
+    """The friction model of chapter 4 the study names (``friction``), without a model-error state."""
     bp = None if cfg.pwl_breakpoints_lpm is None else units.lpm_to_m3s(np.asarray(cfg.pwl_breakpoints_lpm, float))
     return make_friction(cfg.friction, bp)
+
+
+def friction_model(cfg):
+    """The estimator's friction model: the study's, with the BHP model-error state when its tuning has one."""
+    from mpdlib.studies import tuning
+    base = base_friction_model(cfg)
+    return WithBias(base) if tuning.has_bias(tuning.resolve(cfg)) else base
 
 
 def sensors(cfg):
@@ -116,20 +128,40 @@ def design_model(cfg, well_params):
 
 
 def _filter(cfg, model, est, theta0, fric_bar, q0):
-    """One filter from the initial estimate ``est``; friction std and noise in bar at Q_REF (0: fixed friction)."""
+    """One filter from the initial estimate ``est``; friction std and noise in bar at Q_REF (0: fixed friction).
+
+    ``theta0`` holds the base friction's parameters; with a model-error state
+    (:func:`mpdlib.studies.tuning.has_bias`) the filter appends ``b = 0`` with
+    its initial std ``bias_std_bar`` and the tuning's random walk, and, for
+    ``flow_bias``, lets the bias's noise follow the flow change
+    (:class:`~mpdlib.estimation.processnoise.FlowNoise`).
+    """
+    from mpdlib.studies import tuning
     fr = model.friction
     est.check_against(model.well)
     fixed = cfg.fric_std_rel == 0.0
-    x0 = np.r_[est.h, est.rho_a, theta0]
-    P0_std = np.r_[cfg.h_std_m, cfg.rho_std_kgm3, cfg.fric_std_rel * fric_bar * fr.scale]
-    q_std = np.r_[cfg.q_h_m, cfg.q_rho_kgm3, (0.0 if fixed else cfg.q_fric_bar) * fr.scale]
+    noise = tuning.noise(cfg)
+    nb = 1 if noise is not None else 0
+    sc_f = fr.scale[:fr.n - nb]
+    x0 = np.r_[est.h, est.rho_a, theta0, np.zeros(nb)]
+    P0_std = np.r_[cfg.h_std_m, cfg.rho_std_kgm3, cfg.fric_std_rel * fric_bar * sc_f]
+    q_std = np.r_[cfg.q_h_m, cfg.q_rho_kgm3, (0.0 if fixed else cfg.q_fric_bar) * sc_f]
+    if noise is not None:
+        P0_std = np.r_[P0_std, units.bar_to_pa(cfg.bias_std_bar)]
+        q_std = np.r_[q_std, units.bar_to_pa(noise.rw_bar)]
     if cfg.design_model == "compressible":  # rho_a is the pit density, plus the bit-flow state
         from mpdlib.model.compressible import Q_BIT_NOISE, Q_BIT_STD
-        x0 = model.x0(est.h, model.reference_density(est.h, est.rho_a), theta0, q0)
+        x0 = model.x0(est.h, model.reference_density(est.h, est.rho_a), np.r_[theta0, np.zeros(nb)], q0)
         P0_std, q_std = model.extend(P0_std, Q_BIT_STD), model.extend(q_std, Q_BIT_NOISE)
     sc = sensors(cfg)
     cls = resolve(ESTIMATORS, "estimator_kind", cfg.estimator_kind)
-    return cls(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp, dt=cfg.dt_s, scaled=cfg.scaled)
+    filt = cls(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp, dt=cfg.dt_s, scaled=cfg.scaled)
+    if noise is not None and (noise.kappa_bar > 0.0 or noise.rw_low_bar > 0.0):
+        i = 2 + fr.bias_index
+        kappa = units.bar_to_pa(noise.kappa_bar) / np.sqrt(Q_REF) / filt.scale[i]
+        low = (units.bar_to_pa(noise.rw_low_bar) / filt.scale[i]) ** 2 * cfg.dt_s
+        filt.set_flow_noise(FlowNoise(filt.Q, i, kappa, low, units.lpm_to_m3s(LOW_FLOW_LPM)), q0)
+    return filt
 
 
 def estimator(cfg, model, q0, p_out0=None):
@@ -162,7 +194,7 @@ def estimator(cfg, model, q0, p_out0=None):
     if cfg.friction_init == "fit":
         theta0 = np.asarray(friction_fit(cfg)["fits"][cfg.friction]["theta"])
     else:
-        theta0 = model.friction.from_linear(est.F_a)
+        theta0 = getattr(model.friction, "base", model.friction).from_linear(est.F_a)
     return _filter(cfg, model, est, theta0, fric_bar, q0)
 
 
@@ -202,7 +234,7 @@ def build_study(cfg, cache=None, seeds=None):
     w = well(cfg)
     prof = profile(cfg, w)
     model = design_model(cfg, w)
-    simple = SimplifiedModel(cfg.system, w, friction_model(cfg))   # for the plant's friction "truth"
+    simple = SimplifiedModel(cfg.system, w, base_friction_model(cfg))   # for the plant's friction "truth"
     if seeds is None:
         rng_plant, rng_sensors = spawn(cfg.seed, 2)
     else:

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpdlib import units
-from mpdlib.analysis.metrics import estimation_metrics
+from mpdlib.analysis.metrics import (consistency_metrics, estimation_metrics, normalised_errors,
+                                     normalised_innovations)
 from mpdlib.estimation.fusion import FUSION_MODES
 from mpdlib.params import SYSTEMS
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, FRICTION_MODELS, PLANTS
@@ -28,6 +29,7 @@ from mpdlib.studies.columns import estimation_table
 from mpdlib.studies.loop import Recorder, simulate
 from mpdlib.studies.profiles import PROFILE_NAMES
 from mpdlib.studies.schema import Schema, param
+from mpdlib.studies.tuning import TUNINGS
 
 _DESIGN = {"plant": ("design",)}
 _WHY_DESIGN = "the high-fidelity well's density and friction come from its mud, and it has no flow disturbance"
@@ -100,6 +102,19 @@ class StudyConfig(Schema):
     q_rho_kgm3: float = param(1e-3, "random walk of the density", "kg/m^3/sqrt(s)", lo=0.0, lo_open=True)
     q_fric_bar: float = param(1e-3, "random walk of the friction at 1000 l/min", "bar/sqrt(s)", lo=0.0,
                               lo_open=True)
+    tuning: str = param("auto", "thesis: chapter 5's filter; bias / flow_bias: with a BHP model-error state, "
+                        "identified from rig data (mpdlib.studies.tuning); auto: thesis on the design plant, "
+                        "flow_bias on the high-fidelity well", choices=TUNINGS)
+    bias_rw_bar: float = param(None, "model-error state: random walk (None: identified)", "bar/sqrt(s)", lo=0.0,
+                               hi=10.0, lo_open=True, kind="float", used_if={"tuning": ("auto", "bias", "flow_bias")})
+    bias_flow_bar: float = param(None, "model-error state: change per sqrt(1000 l/min) of flow change "
+                                 "(None: identified)", "bar", lo=0.0, hi=100.0, kind="float",
+                                 used_if={"tuning": ("auto", "flow_bias")})
+    bias_rw_low_bar: float = param(None, "model-error state: extra random walk below 400 l/min (None: identified)",
+                                   "bar/sqrt(s)", lo=0.0, hi=10.0, kind="float",
+                                   used_if={"tuning": ("auto", "flow_bias")})
+    bias_std_bar: float = param(1.0, "model-error state: initial std", "bar", lo=0.0, hi=100.0, lo_open=True,
+                                used_if={"tuning": ("auto", "bias", "flow_bias")})
     # design plant (truth)
     h_true_m: float = param(None, "true initial level (None: the well's mud level)", "m", lo=0.0, lo_open=True,
                             kind="float")
@@ -181,6 +196,7 @@ def run_study(*, cache=None, **params):
         tab[f"fa_band{i}_est"] = np.full(s.n_steps, fa)   # final value of each band's factor
     windows = [("pout", *w) for w in cfg.pout_outages_s] + [("bhp", *w) for w in cfg.bhp_outages_s]
     metrics = estimation_metrics(tab, windows=windows)
+    metrics.update(run_consistency(rec, tab))
     metrics["n_rollbacks"] = int(s.fusion.rollbacks)
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
     metrics.update(summary)
@@ -189,6 +205,24 @@ def run_study(*, cache=None, **params):
     if not isinstance(params["well"], str):     # a WellSpec given in Python: the parameters name it
         params["well"] = spec.name
     return StudyResult(tab, metrics, params, spec.edge())
+
+
+def run_consistency(rec, tab, after_s=300.0):
+    """Time-averaged NEES over (h, rho_a) and NIS of a single run (:func:`~mpdlib.analysis.metrics.consistency_metrics`).
+
+    The NEES uses the level and density errors of the table against the
+    recorded covariance of those two states (for the compressible design model
+    the density's variance is that of its pit density), the NIS the innovation
+    of each step's update (after a rollback, that of its last re-run).
+    """
+    X, P = rec.states()
+    err = np.column_stack([tab["h_est_m"] - tab["h_true_m"], tab["rho_est_kgm3"] - tab["rho_true_kgm3"]])
+    nees = normalised_errors(err, P[:, :2, :2])
+    N = len(tab["t_s"])
+    y = np.array([rec.innov.get(k, np.full(2, np.nan)) for k in range(N)])
+    S = np.array([rec.innov_S.get(k, np.full((2, 2), np.nan)) for k in range(N)])
+    nis, dim = normalised_innovations(y, S)
+    return consistency_metrics(tab["t_s"], nees, 2, nis, dim, after_s, nis_bhp=y[:, 1] ** 2 / S[:, 1, 1])
 
 
 def save_result(result, out_dir, chapter_id, extra_metrics=None):

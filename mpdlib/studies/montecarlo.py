@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mpdlib.analysis.metrics import normalised_innovations
 from mpdlib.model.friction import Q_REF
 from mpdlib.studies.build import build_study, truth
 from mpdlib.studies.columns import estimation_table, step_std
@@ -142,19 +143,6 @@ def _exact_linear(friction, F_a):
     return theta if np.allclose(F, F_a * q, rtol=1e-12, atol=1e-9 * abs(F_a) * Q_REF) else None
 
 
-def _nis(y, S):
-    """``y^T S^-1 y`` over the finite entries of ``y (..., 2)`` with ``S (..., 2, 2)``, and their number."""
-    m = np.isfinite(y)
-    dim = m.sum(axis=-1)
-    yz = np.where(m, y, 0.0)
-    mm = m[..., :, None] & m[..., None, :]
-    Sz = np.where(mm, S, np.eye(2))
-    a, b, c, d = Sz[..., 0, 0], Sz[..., 0, 1], Sz[..., 1, 0], Sz[..., 1, 1]
-    y0, y1 = yz[..., 0], yz[..., 1]
-    nis = (y0 * (d * y0 - b * y1) + y1 * (a * y1 - c * y0)) / (a * d - b * c)
-    return np.where(dim > 0, nis, np.nan), dim
-
-
 class _Consistency:
     """Per step of a batch: NEES over the estimated states and over (h, rho_a), and the filter's BHP and friction std."""
 
@@ -233,7 +221,7 @@ def run_batch(cfg=None, seeds=None, progress=False, store_P=True, **params):
     X, P = rec.states()
     innov = np.array([rec.innov[k] for k in range(N)])            # (N, R, 2)
     innov_S = np.array([rec.innov_S[k] for k in range(N)])        # (N, R, 2, 2)
-    nis, nis_dim = _nis(innov, innov_S)
+    nis, nis_dim = normalised_innovations(innov, innov_S)
     x_true = np.concatenate([np.stack([rec.series("h"), rec.series("rho_a")], axis=-1),
                              np.broadcast_to(theta_true, (N, R, fr.n))], axis=-1)
     u = np.column_stack([rec.series(k) for k in ("q_in", "q_out", "q_fill")])

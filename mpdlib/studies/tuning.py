@@ -1,0 +1,227 @@
+"""The filter's tuning against model mismatch: a BHP model-error state and its noise, identified from rig data.
+
+Against its own design model the thesis's filter is consistent; against a
+realistic well its BHP ±2σ band is far too narrow, because nothing in it
+says that eqs 3.4/3.7 are wrong. The tunings here (parameter ``tuning`` of an
+estimation study) differ in what they let the filter know about that:
+
+``thesis``
+    the filter of chapter 5 as the thesis tuned it: no model-error state;
+``bias``
+    a BHP model-error state ``b`` (:class:`~mpdlib.model.friction.WithBias`),
+    a random walk of constant intensity ``q_b``, identified by *covariance
+    matching*: ``q_b`` is set so that the BHP innovations of training runs are
+    as large as the filter predicts (mean normalised BHP innovation squared
+    = 1; Mehra 1972, Myers and Tapley 1976);
+``flow_bias``
+    the same state, whose noise also grows with the flow change
+    (:class:`~mpdlib.estimation.processnoise.FlowNoise`: a Brownian motion in the
+    flow of intensity ``kappa`` plus the random walk ``q_b`` in time), both
+    identified by *maximum likelihood* of the innovations of training runs
+    (Mehra 1970: the innovations of the right model are white with the
+    covariance the filter predicts, so their Gaussian log-likelihood is the
+    criterion);
+``auto``
+    ``thesis`` against the design plant (where the model is right), ``flow_bias``
+    against the high-fidelity well (the comparison of the ``consistency-wellsim``
+    chapter is why).
+
+Identification uses only what a rig has: the pump flows, p_out every second
+and mud-pulse BHP (every 30 s, 30 s late) of training runs on the well's
+nominal profile with training seeds that no chapter uses. The identified values
+of the shipped wells are stored in ``mpdlib/wells/tuning.json`` by
+``tools/identify_tuning.py``; the ``consistency-wellsim`` chapter identifies
+them again and shows both. A well that is not in the file (or a shipped well
+with changed fields) is identified when a study first needs it.
+"""
+
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+TUNINGS = ("auto", "thesis", "bias", "flow_bias")
+"""Values of the study parameter ``tuning``."""
+
+TRAIN_SEEDS = (9001, 9002, 9003, 9004)
+"""Seeds of the training runs (no chapter uses them)."""
+
+TRAIN = {"flow_profile": "nominal", "bhp_interval_s": 30.0, "bhp_delay_s": 30.0, "t_end_s": 3000.0,
+         "estimator_kind": "ekf", "design_model": "incompressible", "friction": "linear", "fusion": "rollback",
+         "plant": "wellsim", "bhp_min_flow_lpm": 0.0, "pout_outages_s": [], "bhp_outages_s": []}
+"""The training runs' set-up: the nominal profile with mud-pulse BHP (what a rig has), the thesis's filter.
+
+The noise identified on the thesis's (incompressible) model serves every design model: the compressible
+model of :mod:`mpdlib.model.compressible` explains more of the well, so for it the values err on the
+wide side (the ``compressible-agr`` and ``consistency-wellsim`` pages show its coverage)."""
+
+STORE = os.path.join(os.path.dirname(os.path.dirname(__file__)), "wells", "tuning.json")
+"""Identified values of the shipped wells (written by ``tools/identify_tuning.py``)."""
+
+ML_BOUNDS = ((1e-4, 1.0), (1e-3, 30.0), (1e-4, 3.0))
+"""Search box of the maximum-likelihood fit: random walk and low-flow random walk in bar/sqrt(s), kappa in bar
+per sqrt(1000 l/min)."""
+
+WARMUP_S = 300.0
+"""Innovations of the first seconds (the initial estimate's error) are left out of the criteria."""
+
+
+@dataclass(frozen=True)
+class BiasNoise:
+    """The model-error state's noise: random walk ``rw_bar`` (bar/sqrt(s)) and flow intensity ``kappa_bar``.
+
+    ``kappa_bar`` is in bar per sqrt(1000 l/min): a flow change of 1000 l/min lets the bias move by
+    ``kappa_bar`` (one σ). ``source`` says where the values come from.
+    """
+
+    rw_bar: float
+    kappa_bar: float
+    source: str
+    rw_low_bar: float = 0.0
+
+
+def resolve(cfg):
+    """The tuning a study runs: its ``tuning``, with ``auto`` resolved by its plant."""
+    if cfg.tuning == "auto":
+        return "thesis" if cfg.plant == "design" else "flow_bias"
+    return cfg.tuning
+
+
+def has_bias(name):
+    """Does tuning ``name`` (resolved) carry the BHP model-error state?"""
+    return name in ("bias", "flow_bias")
+
+
+def store_key(name, design_model):
+    """The entry of tuning ``name`` for a design model in :data:`STORE`, e.g. ``"flow_bias/compressible"``."""
+    return f"{name}/{design_model}"
+
+
+def _stored(spec, system, name, design_model):
+    if not os.path.exists(STORE):
+        return None
+    with open(STORE) as f:
+        table = json.load(f)
+    entry = table.get(spec.name, {})
+    if entry.get("well_key") != spec.key():
+        return None
+    return entry.get(system, {}).get(store_key(name, design_model))
+
+
+_IDENTIFIED = {}
+
+
+def noise(cfg):
+    """The model-error state's :class:`BiasNoise` of a study, or None for a tuning without one.
+
+    The study's ``bias_rw_bar`` / ``bias_flow_bar`` where given, else the stored
+    values of its well (:data:`STORE`), else identified now (:func:`identify`) and
+    kept for the rest of the process.
+    """
+    name = resolve(cfg)
+    if not has_bias(name):
+        return None
+    from mpdlib.studies import build
+    given = {"rw_bar": cfg.bias_rw_bar}
+    if name == "flow_bias":
+        given.update(kappa_bar=cfg.bias_flow_bar, rw_low_bar=cfg.bias_rw_low_bar)
+    vals, source = {k: v for k, v in given.items() if v is not None}, "set by the study"
+    if len(vals) < len(given):
+        spec = build.well_spec(cfg)
+        found, source = _stored(spec, cfg.system, name, TRAIN["design_model"]), f"stored in {os.path.basename(STORE)}"
+        if found is None:
+            key = (spec.key(), cfg.system, name)
+            if key not in _IDENTIFIED:
+                _IDENTIFIED[key] = identify(cfg, name)
+            found, source = _IDENTIFIED[key], "identified in this run"
+        if vals:
+            source += ", partly set by the study"
+        vals = {**{k: found.get(k, 0.0) for k in given}, **vals}
+    return BiasNoise(float(vals["rw_bar"]), float(vals.get("kappa_bar", 0.0)), source,
+                     float(vals.get("rw_low_bar", 0.0)))
+
+
+# --- identification -----------------------------------------------------------------------------
+def innovation_stats(params, seeds=TRAIN_SEEDS, cache=None):
+    """Innovation statistics of a batch of runs of study ``params``: NLL, BHP NIS and counts.
+
+    Returns a dict: ``nll`` (the innovations' Gaussian negative log-likelihood per run,
+    ``sum(log det S + y^T S^-1 y) / 2`` over the steps after :data:`WARMUP_S`),
+    ``nis_bhp_mean`` (mean ``y_b^2 / S_bb`` of the BHP innovations) and ``n_bhp``.
+    """
+    from mpdlib.analysis.metrics import normalised_innovations
+    from mpdlib.studies.build import build_study
+    from mpdlib.studies.estimation import StudyConfig
+    from mpdlib.studies.loop import Recorder, simulate
+    cfg = StudyConfig.from_params(**params)
+    st = build_study(cfg, cache=cache, seeds=list(seeds))
+    rec = Recorder(store_P=False)
+    simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
+    k0 = int(np.ceil(WARMUP_S / cfg.dt_s))
+    y = np.array([rec.innov[k] for k in range(k0, st.n_steps)])          # (N, R, 2)
+    S = np.array([rec.innov_S[k] for k in range(k0, st.n_steps)])        # (N, R, 2, 2)
+    nis, dim = normalised_innovations(y, S)
+    m = np.isfinite(y)
+    Sz = np.where(m[..., :, None] & m[..., None, :], S, np.eye(2))
+    logdet = np.log(Sz[..., 0, 0] * Sz[..., 1, 1] - Sz[..., 0, 1] * Sz[..., 1, 0])
+    have = dim > 0
+    nll = 0.5 * np.sum(np.where(have, logdet + nis + dim * np.log(2 * np.pi), 0.0)) / len(seeds)
+    yb, Sb = y[..., 1], S[..., 1, 1]
+    hb = np.isfinite(yb)
+    return {"nll": float(nll), "nis_bhp_mean": float(np.mean(yb[hb] ** 2 / Sb[hb])), "n_bhp": int(hb.sum())}
+
+
+def training_params(cfg, name):
+    """The training runs' study parameters for tuning ``name`` of study ``cfg`` (its well and system)."""
+    return {"system": cfg.system, "well": cfg.well, "well_overrides": dict(cfg.well_overrides),
+            "wellsim_cells": cfg.wellsim_cells, "dt_s": cfg.dt_s, "sigma_pout_bar": cfg.sigma_pout_bar,
+            "sigma_bhp_bar": cfg.sigma_bhp_bar, **TRAIN, "tuning": name}
+
+
+def identify(cfg, name, seeds=TRAIN_SEEDS, cache=None, t_end_s=None, log=None):
+    """Identify the noise of tuning ``name`` ("bias" or "flow_bias") from training runs of study ``cfg``'s well.
+
+    ``bias``: covariance matching, the random walk ``q_b`` at which the mean
+    normalised BHP innovation squared of the training runs is 1 (a root in
+    ``log q_b``, :func:`scipy.optimize.brentq`). ``flow_bias``: maximum
+    likelihood over ``(log q_b, log kappa, log q_low)`` (:func:`scipy.optimize.minimize`,
+    Nelder-Mead inside :data:`ML_BOUNDS`, at most 100 evaluations). ``t_end_s`` shortens the training runs (tests).
+
+    Returns a dict ``{"rw_bar", "kappa_bar", "criterion", "n_evaluations"}``.
+    """
+    from scipy.optimize import brentq, minimize
+    if name not in ("bias", "flow_bias"):
+        raise ValueError(f"name = {name!r}: only 'bias' and 'flow_bias' are identified")
+    base = training_params(cfg, name)
+    if t_end_s is not None:
+        base["t_end_s"] = float(t_end_s)
+    cache = {} if cache is None else cache
+    n = [0]
+
+    def stats(rw, kappa, low=0.0):
+        n[0] += 1
+        p = {**base, "bias_rw_bar": float(rw)}
+        if name == "flow_bias":
+            p["bias_flow_bar"], p["bias_rw_low_bar"] = float(kappa), float(low)
+        out = innovation_stats(p, seeds, cache)
+        if log is not None:
+            log(f"  rw = {rw:.3g} bar/sqrt(s), kappa = {kappa:.3g} bar/sqrt(1000 l/min), low {low:.3g}: "
+                f"NLL {out['nll']:.2f}, BHP NIS {out['nis_bhp_mean']:.3f}")
+        return out
+
+    if name == "bias":
+        f = lambda lr: np.log(stats(np.exp(lr), 0.0)["nis_bhp_mean"])  # noqa: E731
+        lo, hi = np.log(1e-5), np.log(1.0)
+        if f(lo) <= 0.0:          # the innovations are no larger than predicted even without drift
+            return {"rw_bar": float(np.exp(lo)), "kappa_bar": 0.0, "criterion": "covariance matching (at the floor)",
+                    "n_evaluations": n[0]}
+        lr = brentq(f, lo, hi, xtol=0.02)
+        return {"rw_bar": float(np.exp(lr)), "kappa_bar": 0.0, "criterion": "covariance matching",
+                "n_evaluations": n[0]}
+    res = minimize(lambda v: stats(*np.exp(v))["nll"], x0=np.log([3e-3, 0.3, 0.03]),
+                   method="Nelder-Mead", bounds=np.log(ML_BOUNDS),
+                   options={"xatol": 0.05, "fatol": 0.05, "maxfev": 100})
+    rw, kappa, low = np.exp(res.x)
+    return {"rw_bar": float(rw), "kappa_bar": float(kappa), "rw_low_bar": float(low),
+            "criterion": "maximum likelihood", "n_evaluations": n[0]}
