@@ -234,6 +234,11 @@ chapters:
     notebook: monte-carlo.md
     parameters: {}
     smoke: {n_seeds: 20, t_end_s: 600.0}
+  consistency-wellsim:
+    title: "Consistency against the high-fidelity well: NEES, NIS and ±2σ coverage over 200 seeds"
+    notebook: consistency-wellsim.md
+    parameters: {}
+    smoke: {n_seeds: 5, t_end_s: 400.0, wellsim_cells: 30}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md

@@ -178,3 +178,49 @@ def summary(c, after_s=300.0):
         }
     out["n_runs"] = R
     return out
+
+
+# --- the chapter ---------------------------------------------------------------------------------
+from dataclasses import dataclass  # noqa: E402
+
+from mpdlib.studies.schema import Schema, param  # noqa: E402
+
+TUNING_LABELS = {"thesis": "thesis's filter", "bias": "model-error state, covariance matching",
+                 "flow_bias": "model-error state, flow-dependent (maximum likelihood)"}
+"""How the page names each tuning of :mod:`mpdlib.studies.tuning`."""
+
+
+@dataclass(frozen=True)
+class WellConsistencyChapter(Schema):
+    """The ``consistency-wellsim`` chapter's parameters."""
+
+    KIND = "chapter"
+
+    well: str = param("thesis", "the well: a shipped name (mpdlib/wells) or a path to a well file", kind="any")
+    well_overrides: dict = param({}, "fields of the well file changed for this study", kind="any")
+    n_seeds: int = param(200, "runs per case (seeds first_seed .. first_seed + n_seeds - 1)", lo=2)
+    first_seed: int = param(1, "the first seed (the tunings were trained on seeds 9001-9004)", lo=0)
+    t_end_s: float = param(3000.0, "length of every run (at least the 300 s warm-up)", "s", lo=300.0, hi=1e5)
+    wellsim_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000)
+    sigma_q_lpm: float = param(5.0, "unmeasured flow into the riser, std per step", "l/min", lo=0.0, hi=100.0)
+    tunings: list = param(["thesis", "bias", "flow_bias"], "the tunings compared", kind="names",
+                          choices=tuple(TUNING_LABELS))
+
+    def seeds(self):
+        return list(range(self.first_seed, self.first_seed + self.n_seeds))
+
+
+def run_chapter(ch, progress=None):
+    """Every (system, telemetry, tuning) case of the chapter: ``{(system, telemetry, tuning): case}``."""
+    out = {}
+    for system in ("agr", "ors"):
+        cache = {}
+        for tel in TELEMETRY:
+            for tun in ch.tunings:
+                if progress is not None:
+                    progress(f"{system} / {tel} / {tun}")
+                out[(system, tel, tun)] = run_case(system, tel, tun, ch.seeds(), cache=cache,
+                                                   sigma_q_lpm=ch.sigma_q_lpm, t_end_s=ch.t_end_s,
+                                                   wellsim_cells=ch.wellsim_cells, well=ch.well,
+                                                   well_overrides=dict(ch.well_overrides))
+    return out

@@ -1,0 +1,92 @@
+"""Tables, text and figures of the ``consistency-wellsim`` chapter (:mod:`mpdlib.analysis.wellconsistency`).
+
+Every number comes from the summaries of the runs; the functions only word and draw them.
+"""
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from mpdlib.analysis.wellconsistency import TELEMETRY, TUNING_LABELS
+from mpdlib.report.tables import markdown_table
+
+
+def _f(v, d=2):
+    return "—" if v is None or not np.isfinite(v) else f"{v:.{d}f}"
+
+
+def summary_table(summ, band="all"):
+    """One row per case: coverage, ANEES of BHP and of (h, ρ_a), ANIS, and the BHP error split into mismatch and noise."""
+    rows = []
+    for (system, tel, tun), s in summ.items():
+        b = s.get(band)
+        if b is None:
+            continue
+        rows.append([system.upper(), tel, TUNING_LABELS[tun], _f(b["bhp_coverage_2sigma"]),
+                     f"{_f(b['anees_bhp_mean'])} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
+                     f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)",
+                     _f(b["bhp_rmse_bar"], 3), _f(b["bhp_mismatch_rms_bar"], 3), _f(b["bhp_noise_rms_bar"], 3),
+                     _f(b["bhp_std_mean_bar"], 3)])
+    return markdown_table(["system", "BHP", "filter", "BHP in ±2σ", "ANEES BHP (steps in band)",
+                           "ANEES (h, ρ_a)", "ANIS / measurement (steps in band)", "BHP RMSE [bar]",
+                           "mismatch RMS [bar]", "noise RMS [bar]", "mean filter σ [bar]"], rows)
+
+
+def verdict(summ, n_runs):
+    """The page's lead: for each system and telemetry, does the default tuning's band hold, and the thesis's?"""
+    lines = []
+    for system in ("agr", "ors"):
+        for tel in TELEMETRY:
+            th, fb = summ.get((system, tel, "thesis")), summ.get((system, tel, "flow_bias"))
+            if th is None or fb is None:
+                continue
+            a, b = th["all"], fb["all"]
+            lines.append(f"- **{system.upper()}, {tel} BHP:** the thesis's filter holds the true BHP inside its ±2σ "
+                         f"{100 * a['bhp_coverage_2sigma']:.0f} % of the time (ANEES of BHP {a['anees_bhp_mean']:.3g}, "
+                         f"consistent: 1); the default filter {100 * b['bhp_coverage_2sigma']:.0f} % (ANEES "
+                         f"{b['anees_bhp_mean']:.3g}), at a BHP RMSE of {b['bhp_rmse_bar']:.3f} bar against "
+                         f"{a['bhp_rmse_bar']:.3f} bar.")
+    return (f"Over {n_runs} seeds per case, each with its own sensor noise and flow disturbance:\n\n"
+            + "\n".join(lines))
+
+
+def why_not(summ):
+    """Where the averages leave their bands, and why, in numbers."""
+    fb = [(k, s["all"]) for k, s in summ.items() if k[2] == "flow_bias"]
+    if not fb:
+        return ""
+    mis = max(b["bhp_mismatch_rms_bar"] / max(b["bhp_rmse_bar"], 1e-12) for _, b in fb)
+    inside = max(b["anees_bhp_inside_frac"] for _, b in fb)
+    hr = min(b["anees_hr_mean"] for _, b in fb)
+    return (f"**Why the step-by-step averages sit outside their bands.** The χ² band of an average over the runs "
+            f"assumes errors that are independent from run to run. Against the well they are not: the model's "
+            f"mismatch is the same in every seed. For the default filter the mismatch (the BHP error averaged over "
+            f"the seeds) makes up to {100 * mis:.0f} % of the BHP RMSE, so the average of e²/σ² over 200 seeds follows "
+            f"the mismatch's own time course instead of scattering inside the narrow band around 1: at most "
+            f"{100 * inside:.0f} % of the steps fall inside it, even where its time average is close to 1. The NEES "
+            f"of (h, ρ_a) is at least {hr:.3g} (consistent: 2): h and ρ_a carry the model's mismatch as a bias of "
+            f"many of their σ. The model-error state is in BHP only, so these two states stay over-confident: they "
+            f"are model-compensating parameters, not measurements of the level and the density.")
+
+
+def anees_figure(cases):
+    """ANEES of BHP over time, one panel per (system, telemetry), one line per tuning, with the 95 % band."""
+    from mpdlib.analysis.wellconsistency import over_time
+    keys = sorted({(s, t) for s, t, _ in cases}, key=lambda k: (k[0], list(TELEMETRY).index(k[1])))
+    fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.6 * len(keys)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (system, tel) in zip(axes, keys):
+        for (s, t, tun), c in cases.items():
+            if (s, t) != (system, tel):
+                continue
+            ot = over_time(c)
+            ax.semilogy(c["t_s"], ot["anees_bhp"], lw=0.9, label=TUNING_LABELS[tun])
+            lo, hi = ot["anees_bhp_band"]
+        ax.axhspan(lo, hi, color="0.8", label="95 % band")
+        ax.set_ylabel("ANEES of BHP")
+        ax.set_title(f"{system.upper()}, {tel} BHP", fontsize=10)
+        ax.set_ylim(1e-2, 1e4)
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0].legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,120 @@
+"""The BHP model-error state, its flow-dependent noise, the coverage metric and the tuning's identification."""
+
+import numpy as np
+import pytest
+
+from mpdlib import units
+from mpdlib.analysis.metrics import consistency_metrics, coverage
+from mpdlib.estimation.processnoise import FlowNoise
+from mpdlib.model.friction import Q_REF, Linear, PiecewiseLinear, WithBias
+from mpdlib.model.simplified import SimplifiedModel
+from mpdlib.params import WellParams
+from mpdlib.studies import tuning
+from mpdlib.studies.estimation import StudyConfig, run_study
+
+
+def test_coverage_by_hand():
+    t = np.arange(10.0) * 100.0                      # steps at 0..900 s; from 300 s on: 7 steps
+    tab = {"t_s": t, "bhp_est_bar": np.zeros(10), "bhp_true_bar": np.array([9, 9, 9, 0.1, 0.3, 0.5, 1.0, 1.9, 2.1, 5.0]),
+           "bhp_std_bar": np.ones(10)}
+    assert coverage(tab, "bhp") == pytest.approx(5 / 7)          # |e| <= 2: 0.1 .. 1.9
+    assert coverage(tab, "bhp", k=1.0) == pytest.approx(4 / 7)
+    assert coverage(tab, "bhp", mask=t >= 800) == pytest.approx(0.0)
+    with pytest.raises(ValueError, match="name = 'p'"):
+        coverage(tab, "p")
+
+
+def test_consistency_metrics_by_hand():
+    t = np.arange(4.0) * 200.0                      # after 300 s: steps 2, 3
+    m = consistency_metrics(t, np.array([9.0, 9.0, 1.0, 3.0]), 2, np.array([np.nan, 1.0, 2.0, 4.0]),
+                            np.array([0, 1, 1, 2]), nis_bhp=np.array([np.nan, np.nan, 0.5, np.nan]))
+    assert m["nees_mean"] == pytest.approx(2.0)
+    assert m["nis_mean_per_dim"] == pytest.approx(6.0 / 3.0)
+    assert m["nis_bhp_mean"] == pytest.approx(0.5)
+    assert m["nees_inside_frac"] == pytest.approx(1.0)          # both inside chi2_2's [0.0506, 7.38]
+
+
+@pytest.mark.parametrize("base", [Linear(), PiecewiseLinear([0.0, 0.01, 0.03])])
+def test_with_bias_is_the_base_plus_b_and_its_jacobian_is_right(base):
+    fr = WithBias(base)
+    assert fr.names[-1] == "b" and fr.n == base.n + 1 and fr.scale[-1] == units.PA_PER_BAR
+    theta = np.r_[base.from_linear(3e7), 2.5e5]
+    q = 0.02
+    assert fr.value(q, theta) == pytest.approx(base.value(q, theta[:-1]) + 2.5e5)
+    model = SimplifiedModel("agr", WellParams(), fr)
+    x = np.r_[1900.0, 1850.0, theta]
+    H = model.H_bhp(x, q)
+    eps = np.maximum(np.abs(x), 1.0) * 1e-6
+    fd = [(model.bhp(x + e, q) - model.bhp(x - e, q)) / (2 * ei) for e, ei in zip(np.diag(eps), eps)]
+    np.testing.assert_allclose(H, fd, rtol=1e-6, atol=1e-9)
+    assert model.H_pout(x)[-1] == 0.0                            # the model error is in BHP only
+    with pytest.raises(ValueError, match="already a WithBias"):
+        WithBias(fr)
+
+
+def test_flow_noise_adds_the_same_variance_for_a_ramp_and_a_jump():
+    Q = np.diag([1.0, 2.0, 3.0])
+    n = FlowNoise(Q, 2, kappa=0.5, low=0.7, q_low=0.01)
+    jump = n(0.05, 0.04)[2, 2] - 3.0
+    ramp = sum(n(0.05, 0.004)[2, 2] - 3.0 for _ in range(10))
+    assert jump == pytest.approx(0.25 * 0.04) and ramp == pytest.approx(jump)
+    assert n(0.005, 0.0)[2, 2] == pytest.approx(3.7)             # low flow: the extra random walk
+    np.testing.assert_allclose(n.diagonal(np.array([0.005, 0.05]), np.array([0.0, 0.04]))[2], [3.7, 3.01])
+    assert n(0.05, 0.0)[0, 0] == 1.0
+
+
+def test_batched_flow_noise_equals_the_single_filter():
+    from mpdlib.studies.build import build_study
+    from mpdlib.studies.loop import Recorder, simulate
+    p = dict(system="agr", t_end_s=400.0, bhp_interval_s=30.0, bhp_delay_s=30.0, tuning="flow_bias",
+             bias_rw_bar=0.01, bias_flow_bar=0.5, bias_rw_low_bar=0.1)
+    cfg = StudyConfig.from_params(**p)
+    st = build_study(cfg, seeds=[3, 4])
+    rec = Recorder(store_P=False)
+    simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
+    single = run_study(**p, seed=4)
+    np.testing.assert_allclose(np.array(rec.x)[:, 1, 0], single.table["h_est_m"], rtol=1e-9)
+    np.testing.assert_allclose(np.array(rec.x)[:, 1, 3], single.table["theta_b_est"], rtol=1e-7, atol=1e-3)
+    assert single.table["theta_b_est"].std() > 1e3                  # the bias moves (Pa)
+
+
+def test_tuning_resolves_by_plant_and_thesis_has_no_model_error_state():
+    assert tuning.resolve(StudyConfig.from_params(plant="design")) == "thesis"
+    assert tuning.resolve(StudyConfig.from_params(plant="wellsim")) == "flow_bias"
+    assert tuning.noise(StudyConfig.from_params(tuning="thesis")) is None
+    n = tuning.noise(StudyConfig.from_params(tuning="flow_bias", bias_rw_bar=0.02, bias_flow_bar=0.3,
+                                             bias_rw_low_bar=0.0))
+    assert (n.rw_bar, n.kappa_bar, n.source) == (0.02, 0.3, "set by the study")
+    stored = tuning.noise(StudyConfig.from_params(plant="wellsim", system="ors"))
+    assert stored.source.startswith("stored") and stored.kappa_bar > 0
+
+
+def test_covariance_matching_finds_the_random_walk_where_the_bhp_nis_is_one():
+    """The identification on a short run: at the identified q_b the BHP innovations are as large as predicted."""
+    cfg = StudyConfig.from_params(system="agr", plant="wellsim", wellsim_cells=30)
+    cache = {}
+    got = tuning.identify(cfg, "bias", seeds=(9001, 9002), cache=cache, t_end_s=1500.0)
+    assert got["criterion"].startswith("covariance matching") and got["n_evaluations"] <= 12
+    base = {**tuning.training_params(cfg, "bias"), "t_end_s": 1500.0}
+    at = tuning.innovation_stats({**base, "bias_rw_bar": got["rw_bar"]}, (9001, 9002), cache)
+    assert at["nis_bhp_mean"] == pytest.approx(1.0, abs=0.05)
+    # and the thesis's filter on the same data is over-confident: its BHP NIS is far above 1
+    thesis = tuning.innovation_stats({**base, "tuning": "thesis"}, (9001, 9002), cache)
+    assert thesis["nis_bhp_mean"] > 1.5
+
+
+def test_the_model_error_state_makes_the_band_hold_on_a_short_run():
+    p = dict(system="agr", plant="wellsim", wellsim_cells=30, t_end_s=1500.0, bhp_interval_s=30.0, bhp_delay_s=30.0)
+    thesis = run_study(**p, tuning="thesis").metrics["bhp_coverage_2sigma"]
+    ours = run_study(**p).metrics["bhp_coverage_2sigma"]
+    assert thesis < 0.8 < 0.9 <= ours
+
+
+def test_wellconsistency_case_runs_and_its_flow_disturbance_moves_the_level():
+    from mpdlib.analysis import wellconsistency as wc
+    c = wc.run_case("agr", "mud pulse", "flow_bias", [1, 2, 3], t_end_s=400.0, wellsim_cells=30)
+    assert c["bhp_err"].shape == (401, 3) and np.all(np.isfinite(c["bhp_std"]))
+    s = wc.summary(c)
+    assert 0.0 <= s["all"]["bhp_coverage_2sigma"] <= 1.0 and s["n_runs"] == 3
+    c0 = wc.run_case("agr", "mud pulse", "flow_bias", [1, 2, 3], t_end_s=400.0, wellsim_cells=30, sigma_q_lpm=0.0)
+    assert np.std(c["h_err"][-1]) > np.std(c0["h_err"][-1])
