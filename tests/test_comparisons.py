@@ -68,7 +68,11 @@ def test_no_variants_against_the_well_and_no_comparison_unless_asked():
     chapter = EstimationChapter(plant="wellsim", compare=["friction_variants"], t_end_s=20.0, wellsim_cells=20)
     res = run_study(**chapter.study_params())
     data, extra = run_comparisons(chapter, res)
-    assert data == {"friction_variants": {}} and extra == {"variants": {}}
+    assert data["friction_variants"] == {} and extra["variants"] == {}
+    # every high-fidelity chapter adds the tuning comparison: the thesis's filter and the model-error states
+    assert set(data) == {"friction_variants", "tuning"}
+    comp = extra["tuning_comparison"]
+    assert "thesis's filter" in comp and all(0.0 <= v["bhp_coverage_2sigma"] <= 1.0 for v in comp.values())
     assert run_comparisons(EstimationChapter(t_end_s=20.0), res) == ({}, {"variants": {}})
 
 

@@ -74,7 +74,7 @@ CASES = [
     ("unknown plant", lambda: _short(plant="wemod"), rx("plant = 'wemod' is not allowed; choose one of ['design', 'wellsim']")),
     ("unknown friction", lambda: _short(friction="cubic"), rx("friction = 'cubic' is not allowed; choose one of [", "'piecewise'")),
     ("unknown flow_profile", lambda: _short(flow_profile="trip"), rx("flow_profile = 'trip' is not allowed; choose one of [", "'nominal'")),
-    ("unknown fusion", lambda: _short(fusion="smooth"), rx("fusion = 'smooth' is not allowed; choose one of ['drop', 'fresh', 'rollback']")),
+    ("unknown fusion", lambda: _short(fusion="smooth"), rx("fusion = 'smooth' is not allowed; choose one of ['drop', 'fresh', 'pseudo', 'rollback']")),
     # --- friction breakpoints ------------------------------------------------
     ("breakpoints non-increasing", lambda: PiecewiseLinear([0.0, 0.01, 0.005]),
      rx("breakpoints = [", "0.01", "0.005", "must be strictly increasing")),
