@@ -42,11 +42,12 @@ def verdict(summ, n_runs):
             a, b = th["all"], fb["all"]
             lines.append(f"- **{system.upper()}, {tel} BHP:** the thesis's filter holds the true BHP inside its ±2σ "
                          f"{100 * a['bhp_coverage_2sigma']:.0f} % of the time (ANEES of BHP {a['anees_bhp_mean']:.3g}, "
-                         f"consistent: 1); the default filter {100 * b['bhp_coverage_2sigma']:.0f} % (ANEES "
+                         f"consistent: 1); with the flow-dependent model-error state {100 * b['bhp_coverage_2sigma']:.0f} % (ANEES "
                          f"{b['anees_bhp_mean']:.3g}), at a BHP RMSE of {b['bhp_rmse_bar']:.3f} bar against "
                          f"{a['bhp_rmse_bar']:.3f} bar.")
-    return (f"Over {n_runs} seeds per case, each with its own sensor noise and flow disturbance:\n\n"
-            + "\n".join(lines))
+    return (f"Over {n_runs} seeds per case, each with its own sensor noise and flow disturbance, on the batched "
+            f"filter's incompressible model (the chapters' default adds the compressible model to the same tuning, "
+            f"see each chapter's tuning table):\n\n" + "\n".join(lines))
 
 
 def why_not(summ):
@@ -59,7 +60,7 @@ def why_not(summ):
     hr = min(b["anees_hr_mean"] for _, b in fb)
     return (f"**Why the step-by-step averages sit outside their bands.** The χ² band of an average over the runs "
             f"assumes errors that are independent from run to run. Against the well they are not: the model's "
-            f"mismatch is the same in every seed. For the default filter the mismatch (the BHP error averaged over "
+            f"mismatch is the same in every seed. With the flow-dependent model-error state the mismatch (the BHP error averaged over "
             f"the seeds) makes up to {100 * mis:.0f} % of the BHP RMSE, so the average of e²/σ² over 200 seeds follows "
             f"the mismatch's own time course instead of scattering inside the narrow band around 1: at most "
             f"{100 * inside:.0f} % of the steps fall inside it, even where its time average is close to 1. The NEES "
