@@ -6,7 +6,7 @@ import pytest
 from mpdlib import units
 from mpdlib.analysis.metrics import consistency_metrics, coverage
 from mpdlib.estimation.processnoise import FlowNoise
-from mpdlib.model.friction import Q_REF, Linear, PiecewiseLinear, WithBias
+from mpdlib.model.friction import Linear, PiecewiseLinear, WithBias
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.params import WellParams
 from mpdlib.studies import tuning
@@ -52,22 +52,56 @@ def test_with_bias_is_the_base_plus_b_and_its_jacobian_is_right(base):
         WithBias(fr)
 
 
-def test_flow_noise_adds_the_same_variance_for_a_ramp_and_a_jump():
-    Q = np.diag([1.0, 2.0, 3.0])
-    n = FlowNoise(Q, 2, kappa=0.5, low=0.7, q_low=0.01)
-    jump = n(0.05, 0.04)[2, 2] - 3.0
-    ramp = sum(n(0.05, 0.004)[2, 2] - 3.0 for _ in range(10))
-    assert jump == pytest.approx(0.25 * 0.04) and ramp == pytest.approx(jump)
-    assert n(0.005, 0.0)[2, 2] == pytest.approx(3.7)             # low flow: the extra random walk
-    np.testing.assert_allclose(n.diagonal(np.array([0.005, 0.05]), np.array([0.0, 0.04]))[2], [3.7, 3.01])
-    assert n(0.05, 0.0)[0, 0] == 1.0
+def _propagate(noise, v, b, steps):
+    """The bias's mean and variance through flow steps ``[(q, dq), ...]`` of a FlowNoise (F_bb = φ)."""
+    for q, dq in steps:
+        phi, Q = noise(q, dq)
+        b, v = phi * b, phi ** 2 * v + (Q[noise.index, noise.index] - noise.Q[noise.index, noise.index])
+    return b, v
+
+
+def test_flow_noise_forgets_the_same_for_a_ramp_and_a_jump():
+    n = FlowNoise(np.diag([1.0, 2.0, 3.0]), 2, sigma=2.0, q_corr=0.01, low=0.7, q_split=0.001)
+    jump = _propagate(n, 0.5, 1.0, [(0.05, 0.04)])
+    ramp = _propagate(n, 0.5, 1.0, [(0.05, 0.004)] * 10)
+    phi = np.exp(-4.0)
+    assert jump[0] == pytest.approx(phi) and jump[1] == pytest.approx(phi ** 2 * 0.5 + 4.0 * (1 - phi ** 2))
+    assert ramp == pytest.approx(jump)
+    assert _propagate(n, 0.5, 1.0, [(0.05, 0.0)] * 7) == pytest.approx((1.0, 0.5))   # steady flow: nothing
+    assert n(0.0005, 0.0)[1][2, 2] == pytest.approx(3.7)                              # low flow: the extra walk
+    k = FlowNoise(np.diag([1.0, 2.0, 3.0]), 2, kappa=0.5)                            # the Brownian part
+    assert _propagate(k, 0.0, 0.0, [(0.05, 0.004)] * 10)[1] == pytest.approx(0.25 * 0.04)
+    phis, d = n.diagonal(np.array([0.0005, 0.05]), np.array([0.0, 0.04]))
+    np.testing.assert_allclose(phis, [1.0, phi])
+    np.testing.assert_allclose(d[2], [3.7, 3.0 + 4.0 * (1 - phi ** 2)])
+    with pytest.raises(ValueError, match="q_corr = 0"):
+        FlowNoise(np.eye(3), 2, sigma=1.0, q_corr=0.0)
+    with pytest.raises(ValueError, match="q_corr = None with sigma = 1"):
+        FlowNoise(np.eye(3), 2, sigma=1.0)
+
+
+def test_the_ekf_step_decays_the_bias_by_phi():
+    from mpdlib.studies.build import build_study
+    cfg = StudyConfig.from_params(system="agr", t_end_s=10.0, tuning="flow_bias", bias_rw_bar=0.01, bias_flow_bar=0.0,
+                                  bias_sigma_bar=2.0, bias_qcorr_lpm=300.0, bias_rw_low_bar=0.1)
+    f = build_study(cfg).filter
+    i = f.noise.index
+    f.x[i] = 1.5
+    P0, q0 = f.P.copy(), f._q_last
+    u = (q0 + units.lpm_to_m3s(150.0), q0, 0.0)
+    f.predict(u)
+    phi = np.exp(-0.5)
+    assert f.x[i, 0] == pytest.approx(phi * 1.5)
+    dQ = (2.0 ** 2) * (1 - phi ** 2) + 0.01 ** 2 * cfg.dt_s          # bar^2: the state reads in bar
+    assert f.P[i, i] == pytest.approx(phi ** 2 * P0[i, i] + dQ, rel=1e-9)
+    assert f.P[0, i] == pytest.approx(phi * P0[0, i], abs=1e-12)
 
 
 def test_batched_flow_noise_equals_the_single_filter():
     from mpdlib.studies.build import build_study
     from mpdlib.studies.loop import Recorder, simulate
     p = dict(system="agr", t_end_s=400.0, bhp_interval_s=30.0, bhp_delay_s=30.0, tuning="flow_bias",
-             bias_rw_bar=0.01, bias_flow_bar=0.5, bias_rw_low_bar=0.1)
+             bias_rw_bar=0.01, bias_flow_bar=0.5, bias_sigma_bar=2.0, bias_qcorr_lpm=300.0, bias_rw_low_bar=0.1)
     cfg = StudyConfig.from_params(**p)
     st = build_study(cfg, seeds=[3, 4])
     rec = Recorder(store_P=False)
@@ -82,11 +116,38 @@ def test_tuning_resolves_by_plant_and_thesis_has_no_model_error_state():
     assert tuning.resolve(StudyConfig.from_params(plant="design")) == "thesis"
     assert tuning.resolve(StudyConfig.from_params(plant="wellsim")) == "flow_bias"
     assert tuning.noise(StudyConfig.from_params(tuning="thesis")) is None
-    n = tuning.noise(StudyConfig.from_params(tuning="flow_bias", bias_rw_bar=0.02, bias_flow_bar=0.3,
-                                             bias_rw_low_bar=0.0))
-    assert (n.rw_bar, n.kappa_bar, n.source) == (0.02, 0.3, "set by the study")
+    n = tuning.noise(StudyConfig.from_params(tuning="flow_bias", bias_rw_bar=0.02, bias_flow_bar=0.4,
+                                             bias_rw_low_bar=0.0, bias_sigma_bar=0.3, bias_qcorr_lpm=200.0))
+    assert (n.rw_bar, n.kappa_bar, n.sigma_bar, n.qcorr_lpm, n.source) == (0.02, 0.4, 0.3, 200.0, "set by the study")
     stored = tuning.noise(StudyConfig.from_params(plant="wellsim", system="ors"))
-    assert stored.source.startswith("stored") and stored.kappa_bar > 0
+    assert stored.source.startswith("stored") and stored.kappa_bar > 0 and stored.sigma_bar == 0.0
+    part = tuning.noise(StudyConfig.from_params(plant="wellsim", system="ors", bias_flow_bar=1.5))
+    assert part.kappa_bar == 1.5 and part.rw_bar == stored.rw_bar and part.source.endswith("partly set by the study")
+    with pytest.raises(ValueError, match="bias_sigma_bar = 0.3 bar needs bias_qcorr_lpm"):
+        tuning.noise(StudyConfig.from_params(plant="wellsim", bias_sigma_bar=0.3))
+
+
+def test_the_stored_tunings_belong_to_the_shipped_wells_as_they_are():
+    """tools/identify_tuning.py wrote them: a well file changed since would silently lose its tuning."""
+    import json
+    from mpdlib.wells.load import load_well, shipped
+    with open(tuning.STORE) as f:
+        table = json.load(f)
+    assert set(table) == set(shipped())
+    for name, entry in table.items():
+        spec = load_well(name)
+        assert entry["well_key"] == spec.key(), f"{name}: re-run tools/identify_tuning.py {name}"
+        for system in ("agr", "ors"):
+            if spec.system in (None, system):
+                for method in ("bias", "flow_bias"):
+                    v = entry[system][tuning.store_key(method, "incompressible")]
+                    assert v["rw_bar"] > 0 and v["n_evaluations"] >= 1
+
+
+def test_identification_runs_for_a_filter_the_batch_does_not_have():
+    cfg = StudyConfig.from_params(system="agr", plant="wellsim", wellsim_cells=30)
+    got = tuning.identify(cfg, "bias", seeds=(9001,), t_end_s=700.0, design_model="compressible")
+    assert got["criterion"].startswith("covariance matching") and got["rw_bar"] > 0
 
 
 def test_covariance_matching_finds_the_random_walk_where_the_bhp_nis_is_one():

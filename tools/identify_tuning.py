@@ -28,7 +28,7 @@ def main(names):
             table = json.load(f)
     for name in names or shipped():
         spec = load_well(name)
-        models = ("incompressible",)
+        models = (tuning.TRAIN["design_model"],)
         entry = {"well_key": spec.key(), "train": {**tuning.TRAIN, "seeds": list(tuning.TRAIN_SEEDS)}}
         for system in SYSTEMS:
             if spec.system not in (None, system):
@@ -40,7 +40,7 @@ def main(names):
                 for method in ("bias", "flow_bias"):
                     t0 = time.perf_counter()
                     key = tuning.store_key(method, design_model)
-                    entry[system][key] = tuning.identify(cfg, method, cache=cache)
+                    entry[system][key] = tuning.identify(cfg, method, cache=cache, design_model=design_model)
                     print(f"{name} {system} {key}: {entry[system][key]} ({time.perf_counter() - t0:.0f} s)",
                           flush=True)
         table[name] = entry

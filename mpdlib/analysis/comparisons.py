@@ -159,9 +159,10 @@ def tuning(chapter, res):
         extra = {} if kw["design_model"] == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
                                                                  "model_tau_s": None}
         if kw["tuning"] == "thesis":
-            extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_rw_low_bar=None, bias_std_bar=1.0)
+            extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None,
+                         bias_rw_low_bar=None, bias_std_bar=1.0)
         elif kw["tuning"] == "bias":
-            extra.update(bias_flow_bar=None, bias_rw_low_bar=None)
+            extra.update(bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None, bias_rw_low_bar=None)
         runs[label] = res if same else run_study(**{**p, **extra, **kw}, cache=cache)
     metrics = {label: {k: r.metrics[k] for k in TUNING_KEYS} for label, r in runs.items()}
     return {"tuning_comparison": metrics}, {label: r.table for label, r in runs.items()}
@@ -172,7 +173,8 @@ def fusion_modes(chapter, res):
     from mpdlib.analysis.fusioncompare import best_match, compare_fusion
     p = {**chapter.study_params(), **TUNING_RUNS["thesis's filter"], "model_beta_pa": None,
          "model_alpha_per_k": None, "model_tau_s": None, "bias_rw_bar": None, "bias_flow_bar": None,
-         "bias_rw_low_bar": None, "bias_std_bar": 1.0}     # the thesis's filter: what section 6.4 describes
+         "bias_sigma_bar": None,
+         "bias_qcorr_lpm": None, "bias_rw_low_bar": None, "bias_std_bar": 1.0}     # the thesis's filter: what section 6.4 describes
     p.pop("fusion")
     rows = compare_fusion(p, cache={})
     return {"fusion_comparison": rows, "fusion_best_match": best_match(rows)}, rows

@@ -304,9 +304,14 @@ class BatchedEKF:
         if self.scale[0] != 1.0:
             dh = dh / self.scale[0]
         x[0] += dh if self.dt == 1.0 else self.dt * dh
-        if self.noise is not None:        # Q of this step from the flow change (mpdlib.estimation.processnoise)
-            self._q_diag = self.noise.diagonal(u[0], u[0] - self._q_last)
+        if self.noise is not None:        # φ and Q of this step from the flow change (mpdlib.estimation.processnoise)
+            phi, self._q_diag = self.noise.diagonal(u[0], u[0] - self._q_last)
             self._q_last = np.array(u[0], dtype=float)
+            if np.any(phi != 1.0):        # F = I except F_bb = φ: scale the bias's state, row and column
+                i = self.noise.index
+                x[i] *= phi
+                P[i] *= phi
+                P[:, i] *= phi
         if self._q_diag is not None:
             if P.flags.c_contiguous:
                 P.reshape(self.n * self.n, -1)[::self.n + 1] += self._q_diag

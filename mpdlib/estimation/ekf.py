@@ -54,13 +54,22 @@ class ScaledFilter:
         """Let ``Q`` follow the flow change (:class:`~mpdlib.estimation.processnoise.FlowNoise`), from flow ``q0``."""
         self.noise, self._q_last = noise, float(q0)
 
+    _phi = 1.0        # this step's decay of the model-error state (FlowNoise), 1 without
+
     def _step_noise(self, u):
-        """Set ``Q`` of this step from the flow change of ``u`` (only with a :attr:`noise`)."""
+        """Set ``Q`` and the model-error state's decay of this step from the flow change of ``u``."""
         if self.noise is None:
             return
         q = float(np.ravel(u)[0])
-        self.Q = self.noise(q, q - self._q_last)
+        self._phi, self.Q = self.noise(q, q - self._q_last)
         self._q_last = q
+
+    def _decay(self, x_scaled):
+        """The model-error state's transition ``b <- φ b`` on a scaled state (a no-op without flow noise)."""
+        if self.noise is not None and self._phi != 1.0:
+            x_scaled = np.array(x_scaled, dtype=float)
+            x_scaled[self.noise.index] *= self._phi
+        return x_scaled
 
     # --- snapshots for rollback (mpdlib.estimation.fusion) ------------------
     def snapshot(self):
@@ -177,13 +186,15 @@ class AugmentedEKF(ScaledFilter, ExtendedKalmanFilter):
     # --- propagation (A.19, A.21) -----------------------------------------
     def predict_x(self, u=0):
         """The model's own step ``fd`` over ``dt`` (eq. A.21; exact for the models here), in scaled coordinates."""
-        self.x = (self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
+        self.x = self._decay(self.model.fd(self.x_phys, u, self.dt) / self.scale).reshape(-1, 1)
 
     def predict(self, u=0):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``."""
         S = np.outer(1.0 / self.scale, self.scale)  # chain rule to the scaled state
         self.F = self.model.Fd(self.x_phys, u, self.dt) * S
         self._step_noise(u)
+        if self.noise is not None:           # F_bb = φ (mpdlib.estimation.processnoise)
+            self.F[self.noise.index, :] *= self._phi
         super().predict(u)
         self.P = 0.5 * (self.P + self.P.T)
         self.P_prior = self.P.copy()

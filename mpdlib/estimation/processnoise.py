@@ -1,24 +1,28 @@
-"""Process noise of the model-error state that grows with the flow change (:class:`FlowNoise`).
+"""Dynamics and noise of the BHP model-error state, driven by the flow (:class:`FlowNoise`).
 
 The BHP model-error state ``b`` of :class:`~mpdlib.model.friction.WithBias` is
-the error of the design model's friction (and what else eq. 3.4/3.7 leaves out)
-at the present flow. As a function of the flow, that error is modelled as a
-Brownian motion in the main-pump flow ``q`` with intensity ``kappa``, plus a slow
-random walk in time with intensity ``q_b``:
+the error of the design model's friction (and of whatever else eq. 3.4/3.7
+leaves out) at the present flow. Seen as a function of the main-pump flow ``q``,
+that error is modelled as a Gauss-Markov process *in the flow*: the errors at two
+flows correlate as ``σ_b² exp(-|q_1 - q_2| / q_c)``. On top of that there is a
+slow random walk in time (``q_b``), a larger one at low flow (``q_low``, below
+:attr:`FlowNoise.q_split`, where the mud's yield stress and gel make the
+simplified friction most wrong), and optionally a Brownian part in the flow
+(``κ``). Over one step with flow change ``Δq = q_k - q_{k-1}``:
 
 .. math::
 
-    E\\,[(b_k - b_{k-1})^2] = q_b^2 \\, \\Delta t + \\kappa^2 \\, |q_{in,k} - q_{in,k-1}|
+    φ_k = \\exp(-|Δq| / q_c), \\qquad b_k = φ_k \\, b_{k-1} + w_k,
 
-so a flow change of ``Δq`` lets the bias move by ``κ sqrt(|Δq|)``, however the
-change is split into steps (a ramp of many small steps and one jump of the same
-size add the same variance), and at constant flow only the slow drift remains.
-The filter's covariance at the bias is then wide through ramps and at flows it
-has not seen, and narrow at steady flow: where, against a realistic well, the
-simplified model is wrong and where it is right.
+    E[w_k^2] = σ_b^2 (1 - φ_k^2) + κ^2 |Δq| + q_b^2 Δt + [q_k < q_{split}] \\, q_{low}^2 Δt
 
-:class:`FlowNoise` gives ``Q_k`` for a step from the flow change over it, in the
-filter's scaled coordinates; the filters (:class:`~mpdlib.estimation.ekf.AugmentedEKF`,
+so at steady flow only the drift remains; a flow change forgets part of what
+the filter learned about ``b`` (after a change of ``q_c`` it keeps ``1/e``) and
+brings its variance back toward ``σ_b²``, whatever the number of steps the
+change is split into (tested). The transition is ``F_k = I`` except ``F_bb = φ_k``.
+
+:class:`FlowNoise` gives ``φ_k`` and ``Q_k`` for a step, in the filter's scaled
+coordinates; the filters (:class:`~mpdlib.estimation.ekf.AugmentedEKF`,
 :class:`~mpdlib.estimation.ukf.AugmentedUKF`, :class:`~mpdlib.estimation.batched.BatchedEKF`)
 call it in ``predict`` and keep the last flow in their snapshots.
 """
@@ -29,7 +33,7 @@ from mpdlib.validate import check_int, check_real
 
 
 class FlowNoise:
-    """``Q_k = Q_c dt + (kappa^2 |Δq_in| + [q_in < q_low] q_low^2 dt) e_b e_b^T`` in scaled coordinates.
+    """``φ_k`` and ``Q_k`` of the model-error state for one step (module docstring), scaled coordinates.
 
     Parameters
     ----------
@@ -38,37 +42,52 @@ class FlowNoise:
     index : int
         Index of the bias ``b`` in the state.
     kappa : float
-        Intensity of the bias's Brownian motion in the flow, in scaled units of
-        ``b`` per sqrt(m^3/s) (``kappa_SI / scale_b``).
+        Brownian intensity in the flow, scaled units of ``b`` per sqrt(m^3/s).
     low : float
-        Extra random-walk variance of the bias per step at low flow (scaled units squared): the
-        simplified friction is known to be wrong where the mud's yield stress and gel dominate.
-    q_low : float
-        Main-pump flow below which ``low`` is added, m^3/s.
+        Extra variance per step below ``q_split`` (scaled units squared).
+    q_split : float
+        Flow below which ``low`` is added, m^3/s.
+    sigma : float
+        Stationary std ``σ_b`` of the flow-correlated part (scaled units); 0: none.
+    q_corr : float or None
+        Correlation length ``q_c`` in the flow, m^3/s (> 0); needed when ``sigma > 0``.
     """
 
-    def __init__(self, Q, index, kappa, low=0.0, q_low=0.0):
+    def __init__(self, Q, index, kappa=0.0, low=0.0, q_split=0.0, sigma=0.0, q_corr=None):
         self.Q = np.asarray(Q, dtype=float)
         n = self.Q.shape[0]
         self.index = check_int("index", index, lo=0, hi=n - 1)
         self.kappa = check_real("kappa", kappa, lo=0.0)
         self.low = check_real("low", low, lo=0.0)
-        self.q_low = check_real("q_low", q_low, lo=0.0, unit="m^3/s")
+        self.q_split = check_real("q_split", q_split, lo=0.0, unit="m^3/s")
+        self.sigma = check_real("sigma", sigma, lo=0.0)
+        if self.sigma > 0.0 and q_corr is None:
+            raise ValueError(f"q_corr = None with sigma = {sigma:g}: the flow-correlated part needs its correlation "
+                             f"length in m^3/s, allowed range (0, inf)")
+        self.q_corr = None if q_corr is None else check_real("q_corr", q_corr, lo=0.0, lo_open=True, unit="m^3/s")
         self.diag = np.diag(self.Q).copy()
 
+    def phi(self, dq):
+        """The bias's decay ``exp(-|Δq| / q_c)`` over a flow change ``dq`` (1 without a flow-correlated part)."""
+        if self.sigma == 0.0:
+            return np.ones_like(np.asarray(dq, dtype=float)) if np.ndim(dq) else 1.0
+        return np.exp(-np.abs(dq) / self.q_corr)
+
     def extra(self, q, dq):
-        """The flow part at flow ``q`` after a change ``dq`` (scalars, or per run for arrays)."""
-        return self.kappa ** 2 * np.abs(dq) + np.where(np.asarray(q) < self.q_low, self.low, 0.0)
+        """The variance added at the bias at flow ``q`` after a change ``dq`` (scalars, or per run for arrays)."""
+        phi = self.phi(dq)
+        return (self.sigma ** 2 * (1.0 - phi ** 2) + self.kappa ** 2 * np.abs(dq)
+                + np.where(np.asarray(q) < self.q_split, self.low, 0.0))
 
     def __call__(self, q, dq):
-        """``Q_k`` at flow ``q`` after a flow change ``dq`` (m^3/s, scalars)."""
+        """``(φ_k, Q_k)`` at flow ``q`` after a flow change ``dq`` (m^3/s, scalars)."""
         Q = self.Q.copy()
         Q[self.index, self.index] += float(self.extra(q, dq))
-        return Q
+        return float(self.phi(dq)), Q
 
     def diagonal(self, q, dq):
-        """Diagonal of ``Q_k`` per run for flows ``q`` and changes ``dq`` (R,): shape ``(n, R)`` (``Q`` diagonal)."""
+        """``(φ (R,), diag(Q_k) (n, R))`` per run for flows ``q`` and changes ``dq`` (``Q`` diagonal)."""
         q, dq = np.broadcast_arrays(np.ravel(q), np.ravel(dq))
         d = np.repeat(self.diag[:, None], q.size, axis=1)
         d[self.index] += self.extra(q, dq)
-        return d
+        return np.asarray(self.phi(dq), dtype=float), d

@@ -133,7 +133,7 @@ class AugmentedUKF(ScaledFilter, UnscentedKalmanFilter):
     # --- propagation (A.19, A.21 through sigma points) ----------------------
     def _fx(self, s, dt, u):
         """One step of the augmented model for one sigma point, in scaled coordinates."""
-        return self.model.fd(s * self.scale, u, dt) / self.scale
+        return self._decay(self.model.fd(s * self.scale, u, dt) / self.scale)
 
     def predict(self, u=0):
         """Propagate state and covariance one step with inputs ``u = (q_in, q_out, q_fill)``.

@@ -65,6 +65,21 @@ def states_usable(p, tab, m, riser_area_m2, tvd_m):
             f"window, with a coverage of {100 * m['rho_coverage_2sigma']:.0f} %.")
 
 
+def noise_text(m):
+    """Where the model-error state's noise of this run comes from, and its values (empty without one)."""
+    n = m.get("tuning_noise")
+    if not n:
+        return ""
+    parts = [f"random walk {n['rw_bar']:.3g} bar/√s"]
+    if n.get("kappa_bar"):
+        parts.append(f"{n['kappa_bar']:.3g} bar per √(1000 l/min) of flow change")
+    if n.get("rw_low_bar"):
+        parts.append(f"{n['rw_low_bar']:.3g} bar/√s more below 400 l/min")
+    if n.get("sigma_bar"):
+        parts.append(f"a flow-correlated part of {n['sigma_bar']:.3g} bar over {n['qcorr_lpm']:.3g} l/min")
+    return f"The model-error state's noise ({n['source']}): " + ", ".join(parts) + "."
+
+
 def tuning_text(extra):
     """The table of the ``tuning`` comparison and one sentence on it."""
     comp = extra.get("tuning_comparison") or {}
@@ -121,7 +136,8 @@ def what_we_ran(p, run_s):
             "bias": ", with a BHP model-error state whose random walk was identified by covariance matching "
                     "(`mpdlib.studies.tuning`)",
             "flow_bias": ", with a BHP model-error state whose noise grows with the flow change and at low flow, "
-                         "identified by maximum likelihood from training runs (`mpdlib.studies.tuning`)"}[tun]
+                         "identified by maximum likelihood from training runs on the rig's own data "
+                         "(`mpdlib.studies.tuning`)"}[tun]
     return (f"The plant is {plant}. The sensors add Gaussian noise (σ = {p['sigma_pout_bar']:g} bar on p_out, "
             f"{p['sigma_bhp_bar']:g} bar on BHP). The flows are the reconstructed `{p['flow_profile']}` profile "
             f"×{p['flow_scale']:g} (the thesis's figures are not in its text; see `mpdlib.studies.profiles`). The "

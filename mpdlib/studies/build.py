@@ -133,7 +133,7 @@ def _filter(cfg, model, est, theta0, fric_bar, q0):
     ``theta0`` holds the base friction's parameters; with a model-error state
     (:func:`mpdlib.studies.tuning.has_bias`) the filter appends ``b = 0`` with
     its initial std ``bias_std_bar`` and the tuning's random walk, and, for
-    ``flow_bias``, lets the bias's noise follow the flow change
+    ``flow_bias``, makes the bias a Gauss-Markov process in the flow
     (:class:`~mpdlib.estimation.processnoise.FlowNoise`).
     """
     from mpdlib.studies import tuning
@@ -156,11 +156,14 @@ def _filter(cfg, model, est, theta0, fric_bar, q0):
     sc = sensors(cfg)
     cls = resolve(ESTIMATORS, "estimator_kind", cfg.estimator_kind)
     filt = cls(model, x0, P0_std, q_std, sc.sigma_pout, sc.sigma_bhp, dt=cfg.dt_s, scaled=cfg.scaled)
-    if noise is not None and (noise.kappa_bar > 0.0 or noise.rw_low_bar > 0.0):
+    if noise is not None and (noise.sigma_bar > 0.0 or noise.rw_low_bar > 0.0 or noise.kappa_bar > 0.0):
         i = 2 + fr.bias_index
-        kappa = units.bar_to_pa(noise.kappa_bar) / np.sqrt(Q_REF) / filt.scale[i]
-        low = (units.bar_to_pa(noise.rw_low_bar) / filt.scale[i]) ** 2 * cfg.dt_s
-        filt.set_flow_noise(FlowNoise(filt.Q, i, kappa, low, units.lpm_to_m3s(LOW_FLOW_LPM)), q0)
+        sb = filt.scale[i]
+        filt.set_flow_noise(FlowNoise(filt.Q, i, kappa=units.bar_to_pa(noise.kappa_bar) / np.sqrt(Q_REF) / sb,
+                                      low=(units.bar_to_pa(noise.rw_low_bar) / sb) ** 2 * cfg.dt_s,
+                                      q_split=units.lpm_to_m3s(LOW_FLOW_LPM), sigma=units.bar_to_pa(noise.sigma_bar) / sb,
+                                      q_corr=None if noise.qcorr_lpm is None else
+                                      units.lpm_to_m3s(noise.qcorr_lpm)), q0)
     return filt
 
 

@@ -107,9 +107,14 @@ class StudyConfig(Schema):
                         "flow_bias on the high-fidelity well", choices=TUNINGS)
     bias_rw_bar: float = param(None, "model-error state: random walk (None: identified)", "bar/sqrt(s)", lo=0.0,
                                hi=10.0, lo_open=True, kind="float", used_if={"tuning": ("auto", "bias", "flow_bias")})
-    bias_flow_bar: float = param(None, "model-error state: change per sqrt(1000 l/min) of flow change "
-                                 "(None: identified)", "bar", lo=0.0, hi=100.0, kind="float",
+    bias_flow_bar: float = param(None, "model-error state: its Brownian part, change per sqrt(1000 l/min) of "
+                                 "flow change (None: identified)", "bar", lo=0.0, hi=100.0, kind="float",
                                  used_if={"tuning": ("auto", "flow_bias")})
+    bias_sigma_bar: float = param(None, "model-error state: its std across flows (None: identified)", "bar",
+                                  lo=0.0, hi=100.0, kind="float", used_if={"tuning": ("auto", "flow_bias")})
+    bias_qcorr_lpm: float = param(None, "model-error state: its correlation length in the flow (None: identified)",
+                                  "l/min", lo=0.0, hi=1e5, lo_open=True, kind="float",
+                                  used_if={"tuning": ("auto", "flow_bias")})
     bias_rw_low_bar: float = param(None, "model-error state: extra random walk below 400 l/min (None: identified)",
                                    "bar/sqrt(s)", lo=0.0, hi=10.0, kind="float",
                                    used_if={"tuning": ("auto", "flow_bias")})
@@ -197,6 +202,11 @@ def run_study(*, cache=None, **params):
     windows = [("pout", *w) for w in cfg.pout_outages_s] + [("bhp", *w) for w in cfg.bhp_outages_s]
     metrics = estimation_metrics(tab, windows=windows)
     metrics.update(run_consistency(rec, tab))
+    from dataclasses import asdict
+    from mpdlib.studies import tuning
+    noise = tuning.noise(cfg)
+    metrics["tuning"] = tuning.resolve(cfg)
+    metrics["tuning_noise"] = None if noise is None else asdict(noise)
     metrics["n_rollbacks"] = int(s.fusion.rollbacks)
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
     metrics.update(summary)

@@ -14,13 +14,16 @@ estimation study) differ in what they let the filter know about that:
     as large as the filter predicts (mean normalised BHP innovation squared
     = 1; Mehra 1972, Myers and Tapley 1976);
 ``flow_bias``
-    the same state, whose noise also grows with the flow change
-    (:class:`~mpdlib.estimation.processnoise.FlowNoise`: a Brownian motion in the
-    flow of intensity ``kappa`` plus the random walk ``q_b`` in time), both
-    identified by *maximum likelihood* of the innovations of training runs
-    (Mehra 1970: the innovations of the right model are white with the
-    covariance the filter predicts, so their Gaussian log-likelihood is the
-    criterion);
+    the same state, whose noise follows the flow
+    (:class:`~mpdlib.estimation.processnoise.FlowNoise`): a Brownian motion in
+    the flow of intensity ``κ`` (a flow change ``Δq`` lets the bias move by
+    ``κ sqrt(|Δq|)``), a slow random walk ``q_b`` in time and a larger one
+    ``q_low`` below 400 l/min, all three identified by *maximum likelihood* of
+    the innovations of training runs (Mehra 1970: the innovations of the right
+    model are white with the covariance the filter predicts, so their Gaussian
+    log-likelihood is the criterion). A flow-correlated (Gauss-Markov in the
+    flow) part can be added by hand (``bias_sigma_bar``, ``bias_qcorr_lpm``);
+    fitted together with the three, it did not raise the training likelihood;
 ``auto``
     ``thesis`` against the design plant (where the model is right), ``flow_bias``
     against the high-fidelity well (the comparison of the ``consistency-wellsim``
@@ -30,9 +33,9 @@ Identification uses only what a rig has: the pump flows, p_out every second
 and mud-pulse BHP (every 30 s, 30 s late) of training runs on the well's
 nominal profile with training seeds that no chapter uses. The identified values
 of the shipped wells are stored in ``mpdlib/wells/tuning.json`` by
-``tools/identify_tuning.py``; the ``consistency-wellsim`` chapter identifies
-them again and shows both. A well that is not in the file (or a shipped well
-with changed fields) is identified when a study first needs it.
+``tools/identify_tuning.py`` (a test checks that the stored values belong to
+the shipped wells as they are now). A well that is not in the file (or a shipped
+well with changed fields) is identified when a study first needs it.
 """
 
 import json
@@ -52,16 +55,22 @@ TRAIN = {"flow_profile": "nominal", "bhp_interval_s": 30.0, "bhp_delay_s": 30.0,
          "plant": "wellsim", "bhp_min_flow_lpm": 0.0, "pout_outages_s": [], "bhp_outages_s": []}
 """The training runs' set-up: the nominal profile with mud-pulse BHP (what a rig has), the thesis's filter.
 
-The noise identified on the thesis's (incompressible) model serves every design model: the compressible
-model of :mod:`mpdlib.model.compressible` explains more of the well, so for it the values err on the
-wide side (the ``compressible-agr`` and ``consistency-wellsim`` pages show its coverage)."""
+The noise is identified on the incompressible model and serves every design model: on the training data the
+compressible model's own identification gives a narrower model error (σ_b 0.6 against 5.5 bar for ORS), whose
+band did not hold on the held-out long BHP outage (coverage 0.49), so ``tools/identify_tuning.py`` stores the
+incompressible model's values (``identify(..., design_model=...)`` can identify for another model)."""
 
 STORE = os.path.join(os.path.dirname(os.path.dirname(__file__)), "wells", "tuning.json")
 """Identified values of the shipped wells (written by ``tools/identify_tuning.py``)."""
 
-ML_BOUNDS = ((1e-4, 1.0), (1e-3, 30.0), (1e-4, 3.0))
-"""Search box of the maximum-likelihood fit: random walk and low-flow random walk in bar/sqrt(s), kappa in bar
-per sqrt(1000 l/min)."""
+ML_BOUNDS = {"rw_bar": (1e-4, 1.0), "kappa_bar": (1e-3, 30.0), "rw_low_bar": (1e-4, 3.0)}
+"""Search box of the maximum-likelihood fit (edge units of :class:`BiasNoise`)."""
+
+ML_START = {"rw_bar": 3e-3, "kappa_bar": 0.3, "rw_low_bar": 0.03}
+"""Where the maximum-likelihood search starts."""
+
+ML_MAXFEV = 250
+"""At most this many training evaluations in the maximum-likelihood search."""
 
 WARMUP_S = 300.0
 """Innovations of the first seconds (the initial estimate's error) are left out of the criteria."""
@@ -69,16 +78,25 @@ WARMUP_S = 300.0
 
 @dataclass(frozen=True)
 class BiasNoise:
-    """The model-error state's noise: random walk ``rw_bar`` (bar/sqrt(s)) and flow intensity ``kappa_bar``.
+    """The model-error state's noise (:class:`~mpdlib.estimation.processnoise.FlowNoise`), edge units.
 
-    ``kappa_bar`` is in bar per sqrt(1000 l/min): a flow change of 1000 l/min lets the bias move by
-    ``kappa_bar`` (one σ). ``source`` says where the values come from.
+    ``rw_bar``: random walk in time, bar/sqrt(s); ``rw_low_bar``: the extra random walk below 400 l/min;
+    ``sigma_bar`` and ``qcorr_lpm``: std and correlation length in the flow of the flow-correlated part
+    (``flow_bias`` only). ``source`` says where the values come from.
     """
 
     rw_bar: float
-    kappa_bar: float
     source: str
+    kappa_bar: float = 0.0
     rw_low_bar: float = 0.0
+    sigma_bar: float = 0.0
+    qcorr_lpm: float = None
+
+
+FLOW_PARAMS = {"rw_bar": "bias_rw_bar", "kappa_bar": "bias_flow_bar", "sigma_bar": "bias_sigma_bar",
+               "qcorr_lpm": "bias_qcorr_lpm", "rw_low_bar": "bias_rw_low_bar"}
+"""The noise values of ``flow_bias`` and the study parameters that set them (``bias`` has ``rw_bar`` only);
+those of :data:`ML_BOUNDS` are identified, the flow-correlated pair only set by hand."""
 
 
 def resolve(cfg):
@@ -115,7 +133,7 @@ _IDENTIFIED = {}
 def noise(cfg):
     """The model-error state's :class:`BiasNoise` of a study, or None for a tuning without one.
 
-    The study's ``bias_rw_bar`` / ``bias_flow_bar`` where given, else the stored
+    The study's ``bias_*`` parameters (:data:`FLOW_PARAMS`) where given, else the stored
     values of its well (:data:`STORE`), else identified now (:func:`identify`) and
     kept for the rest of the process.
     """
@@ -123,23 +141,29 @@ def noise(cfg):
     if not has_bias(name):
         return None
     from mpdlib.studies import build
-    given = {"rw_bar": cfg.bias_rw_bar}
-    if name == "flow_bias":
-        given.update(kappa_bar=cfg.bias_flow_bar, rw_low_bar=cfg.bias_rw_low_bar)
+    keys = {k: FLOW_PARAMS[k] for k in ML_BOUNDS} if name == "flow_bias" else {"rw_bar": "bias_rw_bar"}
+    given = {k: getattr(cfg, par) for k, par in keys.items()}
     vals, source = {k: v for k, v in given.items() if v is not None}, "set by the study"
-    if len(vals) < len(given):
+    if name == "flow_bias" and cfg.bias_sigma_bar is not None:      # the optional flow-correlated part
+        vals.update(sigma_bar=cfg.bias_sigma_bar, qcorr_lpm=cfg.bias_qcorr_lpm)
+        if cfg.bias_qcorr_lpm is None:
+            raise ValueError(f"bias_sigma_bar = {cfg.bias_sigma_bar:g} bar needs bias_qcorr_lpm, its correlation "
+                             f"length in the flow, in l/min (> 0)")
+    if any(vals.get(k) is None for k in given):
         spec = build.well_spec(cfg)
-        found, source = _stored(spec, cfg.system, name, TRAIN["design_model"]), f"stored in {os.path.basename(STORE)}"
-        if found is None:
+        found, source = _stored(spec, cfg.system, name, cfg.design_model), f"stored in {os.path.basename(STORE)}"
+        if found is None and cfg.design_model != "incompressible":
+            found = _stored(spec, cfg.system, name, "incompressible")
+            source += " (identified on the incompressible model)"
+        if found is None:          # identified now, on the batched incompressible filter (fast)
             key = (spec.key(), cfg.system, name)
             if key not in _IDENTIFIED:
                 _IDENTIFIED[key] = identify(cfg, name)
-            found, source = _IDENTIFIED[key], "identified in this run"
+            found, source = _IDENTIFIED[key], "identified in this run (on the incompressible model)"
         if vals:
             source += ", partly set by the study"
-        vals = {**{k: found.get(k, 0.0) for k in given}, **vals}
-    return BiasNoise(float(vals["rw_bar"]), float(vals.get("kappa_bar", 0.0)), source,
-                     float(vals.get("rw_low_bar", 0.0)))
+        vals = {**{k: found[k] for k in given}, **vals}
+    return BiasNoise(source=source, **{k: float(v) for k, v in vals.items()})
 
 
 # --- identification -----------------------------------------------------------------------------
@@ -155,12 +179,22 @@ def innovation_stats(params, seeds=TRAIN_SEEDS, cache=None):
     from mpdlib.studies.estimation import StudyConfig
     from mpdlib.studies.loop import Recorder, simulate
     cfg = StudyConfig.from_params(**params)
-    st = build_study(cfg, cache=cache, seeds=list(seeds))
-    rec = Recorder(store_P=False)
-    simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
     k0 = int(np.ceil(WARMUP_S / cfg.dt_s))
-    y = np.array([rec.innov[k] for k in range(k0, st.n_steps)])          # (N, R, 2)
-    S = np.array([rec.innov_S[k] for k in range(k0, st.n_steps)])        # (N, R, 2, 2)
+    if cfg.design_model == "incompressible" and cfg.estimator_kind == "ekf":     # all seeds in one batch
+        st = build_study(cfg, cache=cache, seeds=list(seeds))
+        rec = Recorder(store_P=False)
+        simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
+        y = np.array([rec.innov[k] for k in range(k0, st.n_steps)])          # (N, R, 2)
+        S = np.array([rec.innov_S[k] for k in range(k0, st.n_steps)])        # (N, R, 2, 2)
+    else:                                                # a filter the batch does not have: one run per seed
+        ys, Ss = [], []
+        for seed in seeds:
+            st = build_study(cfg.replace(seed=int(seed)), cache=cache)
+            rec = Recorder(store_P=False)
+            simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
+            ys.append([rec.innov[k] for k in range(k0, st.n_steps)])
+            Ss.append([rec.innov_S[k] for k in range(k0, st.n_steps)])
+        y, S = np.moveaxis(np.array(ys), 0, 1), np.moveaxis(np.array(Ss), 0, 1)
     nis, dim = normalised_innovations(y, S)
     m = np.isfinite(y)
     Sz = np.where(m[..., :, None] & m[..., None, :], S, np.eye(2))
@@ -172,56 +206,58 @@ def innovation_stats(params, seeds=TRAIN_SEEDS, cache=None):
     return {"nll": float(nll), "nis_bhp_mean": float(np.mean(yb[hb] ** 2 / Sb[hb])), "n_bhp": int(hb.sum())}
 
 
-def training_params(cfg, name):
+def training_params(cfg, name, design_model="incompressible"):
     """The training runs' study parameters for tuning ``name`` of study ``cfg`` (its well and system)."""
     return {"system": cfg.system, "well": cfg.well, "well_overrides": dict(cfg.well_overrides),
             "wellsim_cells": cfg.wellsim_cells, "dt_s": cfg.dt_s, "sigma_pout_bar": cfg.sigma_pout_bar,
-            "sigma_bhp_bar": cfg.sigma_bhp_bar, **TRAIN, "tuning": name}
+            "sigma_bhp_bar": cfg.sigma_bhp_bar, **TRAIN, "design_model": design_model, "tuning": name}
 
 
-def identify(cfg, name, seeds=TRAIN_SEEDS, cache=None, t_end_s=None, log=None):
+def identify(cfg, name, seeds=TRAIN_SEEDS, cache=None, t_end_s=None, log=None, design_model="incompressible"):
     """Identify the noise of tuning ``name`` ("bias" or "flow_bias") from training runs of study ``cfg``'s well.
 
     ``bias``: covariance matching, the random walk ``q_b`` at which the mean
     normalised BHP innovation squared of the training runs is 1 (a root in
     ``log q_b``, :func:`scipy.optimize.brentq`). ``flow_bias``: maximum
-    likelihood over ``(log q_b, log kappa, log q_low)`` (:func:`scipy.optimize.minimize`,
-    Nelder-Mead inside :data:`ML_BOUNDS`, at most 100 evaluations). ``t_end_s`` shortens the training runs (tests).
+    likelihood over the logarithms of the values of :data:`ML_BOUNDS`
+    (:func:`scipy.optimize.minimize`, Nelder-Mead inside :data:`ML_BOUNDS`, at
+    most :data:`ML_MAXFEV` evaluations). ``t_end_s`` shortens the training runs (tests).
 
-    Returns a dict ``{"rw_bar", "kappa_bar", "criterion", "n_evaluations"}``.
+    Returns a dict of the values (:class:`BiasNoise`'s names), ``criterion``, ``n_evaluations`` and, for the
+    maximum likelihood, ``converged``.
     """
     from scipy.optimize import brentq, minimize
     if name not in ("bias", "flow_bias"):
         raise ValueError(f"name = {name!r}: only 'bias' and 'flow_bias' are identified")
-    base = training_params(cfg, name)
+    base = training_params(cfg, name, design_model)
     if t_end_s is not None:
         base["t_end_s"] = float(t_end_s)
     cache = {} if cache is None else cache
     n = [0]
 
-    def stats(rw, kappa, low=0.0):
+    def stats(**v):
         n[0] += 1
-        p = {**base, "bias_rw_bar": float(rw)}
-        if name == "flow_bias":
-            p["bias_flow_bar"], p["bias_rw_low_bar"] = float(kappa), float(low)
+        p = {**base, **{FLOW_PARAMS[k]: float(x) for k, x in v.items()}}
         out = innovation_stats(p, seeds, cache)
         if log is not None:
-            log(f"  rw = {rw:.3g} bar/sqrt(s), kappa = {kappa:.3g} bar/sqrt(1000 l/min), low {low:.3g}: "
-                f"NLL {out['nll']:.2f}, BHP NIS {out['nis_bhp_mean']:.3f}")
+            log("  " + ", ".join(f"{k} = {x:.3g}" for k, x in v.items())
+                + f": NLL {out['nll']:.2f}, BHP NIS {out['nis_bhp_mean']:.3f}")
         return out
 
     if name == "bias":
-        f = lambda lr: np.log(stats(np.exp(lr), 0.0)["nis_bhp_mean"])  # noqa: E731
+        f = lambda lr: np.log(stats(rw_bar=np.exp(lr))["nis_bhp_mean"])  # noqa: E731
         lo, hi = np.log(1e-5), np.log(1.0)
-        if f(lo) <= 0.0:          # the innovations are no larger than predicted even without drift
-            return {"rw_bar": float(np.exp(lo)), "kappa_bar": 0.0, "criterion": "covariance matching (at the floor)",
+        f_lo = f(lo)
+        if f_lo <= 0.0:          # the innovations are no larger than predicted even without drift
+            return {"rw_bar": float(np.exp(lo)), "criterion": "covariance matching (at the floor)",
                     "n_evaluations": n[0]}
         lr = brentq(f, lo, hi, xtol=0.02)
-        return {"rw_bar": float(np.exp(lr)), "kappa_bar": 0.0, "criterion": "covariance matching",
-                "n_evaluations": n[0]}
-    res = minimize(lambda v: stats(*np.exp(v))["nll"], x0=np.log([3e-3, 0.3, 0.03]),
-                   method="Nelder-Mead", bounds=np.log(ML_BOUNDS),
-                   options={"xatol": 0.05, "fatol": 0.05, "maxfev": 100})
-    rw, kappa, low = np.exp(res.x)
-    return {"rw_bar": float(rw), "kappa_bar": float(kappa), "rw_low_bar": float(low),
-            "criterion": "maximum likelihood", "n_evaluations": n[0]}
+        return {"rw_bar": float(np.exp(lr)), "criterion": "covariance matching", "n_evaluations": n[0]}
+    names = tuple(ML_BOUNDS)
+    x0 = np.log([ML_START[k] for k in names])
+    simplex = np.vstack([x0, x0 + np.log(3.0) * np.eye(len(names))])   # a factor 3 on every value to start
+    res = minimize(lambda v: stats(**dict(zip(names, np.exp(v))))["nll"], x0=x0, method="Nelder-Mead",
+                   bounds=np.log([ML_BOUNDS[k] for k in names]),
+                   options={"xatol": 0.05, "fatol": 0.02, "maxfev": ML_MAXFEV, "initial_simplex": simplex})
+    out = {k: float(v) for k, v in zip(names, np.exp(res.x))}
+    return {**out, "criterion": "maximum likelihood", "converged": bool(res.success), "n_evaluations": n[0]}
