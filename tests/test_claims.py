@@ -157,3 +157,13 @@ def test_renaming_the_friction_variant_labels_changes_no_claim():
         if "variant_labels" in c:
             c["variant_labels"] = {k: f"renamed {k}" for k in c["variant_labels"]}
     assert evaluate(m) == before
+
+
+def test_the_ledger_reads_the_thesis_filter_where_a_chapter_carries_it():
+    from mpdlib.analysis.claims import get, setup_note
+    m = {"a": {"x": 1.0, "tuning": "flow_bias", "thesis_filter": {"x": 2.0, "tuning": "thesis"}}, "b": {"x": 3.0}}
+    assert get(m, "a", "x") == 2.0 and get(m, "b", "x") == 3.0
+    note = setup_note(m)
+    assert note.startswith("Every verdict rests on the thesis's own filter. {doc}`a` run this book's default filter")
+    note = setup_note({**m, "c": {"tuning": "bias"}})
+    assert note.startswith("Every other verdict") and note.endswith("{doc}`c` rest on a filter other than the thesis's.")

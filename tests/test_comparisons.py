@@ -73,6 +73,9 @@ def test_no_variants_against_the_well_and_no_comparison_unless_asked():
     assert set(data) == {"friction_variants", "tuning"}
     comp = extra["tuning_comparison"]
     assert "thesis's filter" in comp and all(0.0 <= v["bhp_coverage_2sigma"] <= 1.0 for v in comp.values())
+    # and the thesis's own filter's full metrics, which the claims ledger reads
+    assert extra["thesis_filter"]["tuning"] == "thesis"
+    assert extra["thesis_filter"]["bhp_coverage_2sigma"] == comp["thesis's filter"]["bhp_coverage_2sigma"]
     assert run_comparisons(EstimationChapter(t_end_s=20.0), res) == ({}, {"variants": {}})
 
 

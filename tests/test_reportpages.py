@@ -103,3 +103,15 @@ def test_identifiability_values_by_hand():
     assert (t["tel_1"], t["tel_30"], t["tel_last"], t["tel_30_30"], t["tel_30_600"]) == (1.0, 3.0, 50.0, 4.0, 20.0)
     assert t["last_interval"] == 300.0 and t["t_cross"] == "600 s (delay 0 s), 900 s (delay 30 s)"
     assert (t["gate_nom_on"], t["gate_sine_off"]) == (20.0, 5.0)
+
+
+def test_tuning_table_marks_the_chapters_own_filter():
+    from mpdlib.report.estimationpage import tuning_text
+    row = {"bhp_rmse_high_flow_bar": 0.2, "bhp_rmse_low_flow_bar": 1.0, "bhp_coverage_2sigma": 0.5,
+           "h_coverage_2sigma": 0.1, "rho_coverage_2sigma": float("nan"), "nis_bhp_mean": 3.0}
+    extra = {"tuning_comparison": {"thesis's filter": row, "compressible model, flow-dependent noise": row}}
+    p = {"plant": "wellsim", "design_model": "compressible", "tuning": "auto"}
+    text = tuning_text(extra, p)
+    assert "**compressible model, flow-dependent noise** (this chapter's)" in text
+    assert "holds the true BHP inside its ±2σ 50 % of the time" in text and "nan" not in text
+    assert tuning_text({}) == ""

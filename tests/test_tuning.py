@@ -179,3 +179,18 @@ def test_wellconsistency_case_runs_and_its_flow_disturbance_moves_the_level():
     assert 0.0 <= s["all"]["bhp_coverage_2sigma"] <= 1.0 and s["n_runs"] == 3
     c0 = wc.run_case("agr", "mud pulse", "flow_bias", [1, 2, 3], t_end_s=400.0, wellsim_cells=30, sigma_q_lpm=0.0)
     assert np.std(c["h_err"][-1]) > np.std(c0["h_err"][-1])
+
+
+def test_consistency_page_words_the_summaries():
+    from mpdlib.analysis import wellconsistency as wc
+    from mpdlib.report import wcpage
+    cases = {("agr", "mud pulse", t): wc.run_case("agr", "mud pulse", t, [1, 2], t_end_s=400.0, wellsim_cells=30)
+             for t in ("thesis", "flow_bias")}
+    summ = {k: wc.summary(c) for k, c in cases.items()}
+    table = wcpage.summary_table(summ)
+    assert "| AGR, mud pulse | flow_bias (ML) |" in table and "nan" not in table
+    lead = wcpage.verdict(summ, 2)
+    b = summ[("agr", "mud pulse", "flow_bias")]["all"]
+    assert f"model-error state {100 * b['bhp_coverage_2sigma']:.0f} %" in lead
+    assert "mismatch RMS" in wcpage.error_table(summ)
+    assert wcpage.why_not(summ).startswith("**Why the step-by-step averages")

@@ -38,10 +38,16 @@ class Claim:
 
 
 def get(metrics, chapter, *path):
-    """``metrics[chapter][path...]``, or :class:`MissingInput` naming what is missing."""
+    """``metrics[chapter][path...]``, or :class:`MissingInput` naming what is missing.
+
+    A chapter whose default filter is not the thesis's carries the thesis's filter's numbers on the same
+    set-up under ``thesis_filter`` (:func:`mpdlib.analysis.comparisons.tuning`); the ledger reads those, so
+    the thesis's claims are judged on the thesis's own filter.
+    """
     node = metrics.get(chapter)
     if node is None:
         raise MissingInput(f"chapter {chapter!r}: no metrics file")
+    node = node.get("thesis_filter", node)
     for key in path:
         if not isinstance(node, dict) or key not in node:
             raise MissingInput(f"chapter {chapter!r}: metric {'/'.join(map(str, path))!r} is missing")
@@ -243,6 +249,21 @@ CLAIMS = (
     Claim("4.3", "a piecewise-linear friction model fits without great errors", ("friction",), _pwl_fit),
 )
 """Every claim of the ledger, in thesis order of the study they belong to."""
+
+
+def setup_note(metrics):
+    """One sentence: on which filter the verdicts rest (the thesis's, re-run where a chapter's default differs)."""
+    rerun = sorted(c for c, m in metrics.items() if "thesis_filter" in m)
+    other = sorted(c for c, m in metrics.items() if "thesis_filter" not in m and m.get("tuning") not in (None, "thesis"))
+    text = "Every verdict rests on the thesis's own filter."
+    if rerun:
+        text += (f" {', '.join(f'{{doc}}`{c}`' for c in rerun)} run this book's default filter against the "
+                 f"high-fidelity well (a BHP model-error state, see {{doc}}`consistency-wellsim`); for the ledger "
+                 f"they re-run the thesis's filter on the same set-up, and their pages show both.")
+    if other:
+        text = (text.replace("Every verdict", "Every other verdict") + f" The verdicts of "
+                f"{', '.join(f'{{doc}}`{c}`' for c in other)} rest on a filter other than the thesis's.")
+    return text
 
 
 def ledger_chapters():

@@ -156,25 +156,45 @@ def tuning(chapter, res):
         if kw["design_model"] == "compressible" and (p["estimator_kind"] == "switched" or p["well"] != "thesis"):
             continue
         same = kw["design_model"] == p["design_model"] and kw["tuning"] == resolve(StudyConfig.from_params(**p))
-        extra = {} if kw["design_model"] == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
-                                                                 "model_tau_s": None}
-        if kw["tuning"] == "thesis":
-            extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None,
-                         bias_rw_low_bar=None, bias_std_bar=1.0)
-        elif kw["tuning"] == "bias":
-            extra.update(bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None, bias_rw_low_bar=None)
-        runs[label] = res if same else run_study(**{**p, **extra, **kw}, cache=cache)
+        runs[label] = res if same else run_study(**tuning_params(p, label), cache=cache)
     metrics = {label: {k: r.metrics[k] for k in TUNING_KEYS} for label, r in runs.items()}
-    return {"tuning_comparison": metrics}, {label: r.table for label, r in runs.items()}
+    out = {"tuning_comparison": metrics}
+    th = runs.get(THESIS_FILTER)
+    if th is not None and th is not res:     # the thesis's filter with the chapter's other comparisons, for the ledger
+        tchapter = chapter.replace(**tuning_params({}, THESIS_FILTER))
+        extra = {}
+        for name, fn in COMPARISONS.items():
+            if name in chapter.compare and name in LEDGER_COMPARISONS:
+                extra.update(fn(tchapter, th)[0])
+        out["thesis_filter"] = {**th.metrics, **extra}
+    return out, {label: r.table for label, r in runs.items()}
+
+
+THESIS_FILTER = "thesis's filter"
+"""The label of the thesis's own filter in :data:`TUNING_RUNS`."""
+
+LEDGER_COMPARISONS = ("high_flow", "flow_levels", "outage_swap", "switched_vs_single")
+"""The comparisons whose metrics the claims ledger reads; the ``tuning`` comparison repeats them on the
+thesis's filter (``thesis_filter`` in the metrics), so the ledger judges the thesis's claims on its own filter."""
+
+
+def tuning_params(p, label):
+    """Study parameters ``p`` changed to the filter ``label`` of :data:`TUNING_RUNS` (other filters' knobs reset)."""
+    kw = TUNING_RUNS[label]
+    extra = {} if kw["design_model"] == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
+                                                             "model_tau_s": None}
+    if kw["tuning"] == "thesis":
+        extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None,
+                     bias_rw_low_bar=None, bias_std_bar=1.0)
+    elif kw["tuning"] == "bias":
+        extra.update(bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None, bias_rw_low_bar=None)
+    return {**p, **extra, **kw}
 
 
 def fusion_modes(chapter, res):
     """The four fusion modes of late BHP on the chapter's run (:mod:`mpdlib.analysis.fusioncompare`)."""
     from mpdlib.analysis.fusioncompare import best_match, compare_fusion
-    p = {**chapter.study_params(), **TUNING_RUNS["thesis's filter"], "model_beta_pa": None,
-         "model_alpha_per_k": None, "model_tau_s": None, "bias_rw_bar": None, "bias_flow_bar": None,
-         "bias_sigma_bar": None,
-         "bias_qcorr_lpm": None, "bias_rw_low_bar": None, "bias_std_bar": 1.0}     # the thesis's filter: what section 6.4 describes
+    p = tuning_params(chapter.study_params(), THESIS_FILTER)     # the thesis's filter: what section 6.4 describes
     p.pop("fusion")
     rows = compare_fusion(p, cache={})
     return {"fusion_comparison": rows, "fusion_best_match": best_match(rows)}, rows

@@ -80,12 +80,20 @@ def noise_text(m):
     return f"The model-error state's noise ({n['source']}): " + ", ".join(parts) + "."
 
 
-def tuning_text(extra):
-    """The table of the ``tuning`` comparison and one sentence on it."""
+def tuning_text(extra, p=None):
+    """The table of the ``tuning`` comparison and one sentence on it; with the study ``p``, its own filter marked."""
     comp = extra.get("tuning_comparison") or {}
     if not comp:
         return ""
-    rows = [[label, _f2(v["bhp_rmse_high_flow_bar"]), _f2(v["bhp_rmse_low_flow_bar"]), _f2(v["bhp_coverage_2sigma"]),
+    mine = None
+    if p is not None:
+        from mpdlib.analysis.comparisons import TUNING_RUNS
+        from mpdlib.studies.estimation import StudyConfig
+        from mpdlib.studies.tuning import resolve
+        tun = resolve(StudyConfig.from_params(**{k: v for k, v in p.items() if k in StudyConfig.defaults()}))
+        mine = next((lb for lb, kw in TUNING_RUNS.items()
+                     if kw["design_model"] == p["design_model"] and kw["tuning"] == tun), None)
+    rows = [[f"**{label}** (this chapter's)" if label == mine else label, _f2(v["bhp_rmse_high_flow_bar"]), _f2(v["bhp_rmse_low_flow_bar"]), _f2(v["bhp_coverage_2sigma"]),
              _f2(v["h_coverage_2sigma"]), _f2(v["rho_coverage_2sigma"]), _f2(v["nis_bhp_mean"])]
             for label, v in comp.items()]
     table = markdown_table(["filter", "BHP RMSE, q_in ≥ 400 [bar]", "BHP RMSE, q_in < 400 [bar]", "BHP in ±2σ",

@@ -14,21 +14,35 @@ def _f(v, d=2):
     return "—" if v is None or not np.isfinite(v) else f"{v:.{d}f}"
 
 
+SHORT = {"thesis": "thesis's", "bias": "bias (matching)", "flow_bias": "flow_bias (ML)"}
+"""Short names of the tunings for the tables' narrow column."""
+
+
 def summary_table(summ, band="all"):
-    """One row per case: coverage, ANEES of BHP and of (h, ρ_a), ANIS, and the BHP error split into mismatch and noise."""
+    """One row per case: BHP coverage, ANEES of BHP and of (h, ρ_a), ANIS (each with its steps inside the band)."""
     rows = []
     for (system, tel, tun), s in summ.items():
         b = s.get(band)
         if b is None:
             continue
-        rows.append([system.upper(), tel, TUNING_LABELS[tun], _f(b["bhp_coverage_2sigma"]),
-                     f"{_f(b['anees_bhp_mean'])} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
-                     f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)",
-                     _f(b["bhp_rmse_bar"], 3), _f(b["bhp_mismatch_rms_bar"], 3), _f(b["bhp_noise_rms_bar"], 3),
-                     _f(b["bhp_std_mean_bar"], 3)])
-    return markdown_table(["system", "BHP", "filter", "BHP in ±2σ", "ANEES BHP (steps in band)",
-                           "ANEES (h, ρ_a)", "ANIS / measurement (steps in band)", "BHP RMSE [bar]",
-                           "mismatch RMS [bar]", "noise RMS [bar]", "mean filter σ [bar]"], rows)
+        rows.append([f"{system.upper()}, {tel}", SHORT[tun], _f(b["bhp_coverage_2sigma"]),
+                     f"{b['anees_bhp_mean']:.3g} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
+                     f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)"])
+    return markdown_table(["case", "filter", "BHP in ±2σ", "ANEES BHP", "ANEES (h, ρ_a)", "ANIS per measurement"],
+                          rows)
+
+
+def error_table(summ, band="all"):
+    """One row per case: the BHP RMSE split into the mismatch (its mean over the seeds) and the noise, and σ."""
+    rows = []
+    for (system, tel, tun), s in summ.items():
+        b = s.get(band)
+        if b is None:
+            continue
+        rows.append([f"{system.upper()}, {tel}", SHORT[tun], _f(b["bhp_rmse_bar"], 3), _f(b["bhp_mismatch_rms_bar"], 3),
+                     _f(b["bhp_noise_rms_bar"], 3), _f(b["bhp_std_mean_bar"], 3)])
+    return markdown_table(["case", "filter", "BHP RMSE [bar]", "mismatch RMS [bar]", "noise RMS [bar]",
+                           "mean filter σ [bar]"], rows)
 
 
 def verdict(summ, n_runs):
