@@ -133,7 +133,7 @@ def _filter(cfg, model, est, theta0, fric_bar, q0):
     ``theta0`` holds the base friction's parameters; with a model-error state
     (:func:`mpdlib.studies.tuning.has_bias`) the filter appends ``b = 0`` with
     its initial std ``bias_std_bar`` and the tuning's random walk, and, for
-    ``flow_bias``, makes the bias a Gauss-Markov process in the flow
+    ``flow_bias``, lets the bias's noise follow the flow
     (:class:`~mpdlib.estimation.processnoise.FlowNoise`).
     """
     from mpdlib.studies import tuning
