@@ -55,10 +55,10 @@ TRAIN = {"flow_profile": "nominal", "bhp_interval_s": 30.0, "bhp_delay_s": 30.0,
          "plant": "wellsim", "bhp_min_flow_lpm": 0.0, "pout_outages_s": [], "bhp_outages_s": []}
 """The training runs' set-up: the nominal profile with mud-pulse BHP (what a rig has), the thesis's filter.
 
-The noise is identified on the incompressible model and serves every design model: on the training data the
-compressible model's own identification gives a narrower model error (σ_b 0.6 against 5.5 bar for ORS), whose
-band did not hold on the held-out long BHP outage (coverage 0.49), so ``tools/identify_tuning.py`` stores the
-incompressible model's values (``identify(..., design_model=...)`` can identify for another model)."""
+The noise is identified on the incompressible model and serves every design model. Identified on the
+compressible model itself, it came out narrower, and its band did not hold on the held-out long BHP outage
+(issue 13's closing note has the numbers), so ``tools/identify_tuning.py`` stores the incompressible model's
+values; ``identify(..., design_model=...)`` can identify for another model."""
 
 STORE = os.path.join(os.path.dirname(os.path.dirname(__file__)), "wells", "tuning.json")
 """Identified values of the shipped wells (written by ``tools/identify_tuning.py``)."""
