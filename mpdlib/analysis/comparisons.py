@@ -150,13 +150,11 @@ def tuning(chapter, res):
     p = chapter.study_params()
     if p["plant"] != "wellsim":
         return {}, {}
-    from mpdlib.studies.tuning import resolve
-    cache, runs = {}, {}
+    cache, runs, mine = {}, {}, own_filter(p)
     for label, kw in TUNING_RUNS.items():
         if kw["design_model"] == "compressible" and (p["estimator_kind"] == "switched" or p["well"] != "thesis"):
             continue
-        same = kw["design_model"] == p["design_model"] and kw["tuning"] == resolve(StudyConfig.from_params(**p))
-        runs[label] = res if same else run_study(**tuning_params(p, label), cache=cache)
+        runs[label] = res if label == mine else run_study(**tuning_params(p, label), cache=cache)
     metrics = {label: {k: r.metrics[k] for k in TUNING_KEYS} for label, r in runs.items()}
     out = {"tuning_comparison": metrics}
     th = runs.get(THESIS_FILTER)
@@ -180,15 +178,19 @@ thesis's filter (``thesis_filter`` in the metrics), so the ledger judges the the
 
 def tuning_params(p, label):
     """Study parameters ``p`` changed to the filter ``label`` of :data:`TUNING_RUNS` (other filters' knobs reset)."""
+    from mpdlib.studies.tuning import unset_params
     kw = TUNING_RUNS[label]
     extra = {} if kw["design_model"] == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
                                                              "model_tau_s": None}
-    if kw["tuning"] == "thesis":
-        extra.update(bias_rw_bar=None, bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None,
-                     bias_rw_low_bar=None, bias_std_bar=1.0)
-    elif kw["tuning"] == "bias":
-        extra.update(bias_flow_bar=None, bias_sigma_bar=None, bias_qcorr_lpm=None, bias_rw_low_bar=None)
-    return {**p, **extra, **kw}
+    return {**p, **extra, **unset_params(kw["tuning"]), **kw}
+
+
+def own_filter(p):
+    """The label in :data:`TUNING_RUNS` of the filter study ``p`` (a dict) runs, or None if it is none of them."""
+    from mpdlib.studies.tuning import resolve
+    tun = resolve(p)
+    return next((label for label, kw in TUNING_RUNS.items()
+                 if kw["design_model"] == p["design_model"] and kw["tuning"] == tun), None)
 
 
 def fusion_modes(chapter, res):

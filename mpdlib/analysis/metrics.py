@@ -74,21 +74,39 @@ def normalised_errors(err, P):
     return np.einsum("ni,ni->n", err, np.linalg.solve(P, err[:, :, None])[:, :, 0])
 
 
+def _present(y, S):
+    """Innovations ``(..., 2)`` and covariances ``(..., 2, 2)`` with the absent rows made neutral.
+
+    Returns ``(y, S, dim)``: absent entries of ``y`` set to 0 and their rows/columns of ``S`` to the identity,
+    so the 2 x 2 quadratic form and determinant count only the measurements present (``dim`` of them).
+    """
+    m = np.isfinite(y)
+    return (np.where(m, y, 0.0), np.where(m[..., :, None] & m[..., None, :], S, np.eye(2)), m.sum(axis=-1))
+
+
 def normalised_innovations(y, S):
     """NIS ``y^T S^-1 y`` over the finite entries of innovations ``y (..., 2)`` with covariances ``S (..., 2, 2)``.
 
     Returns ``(nis, dim)``: NaN and 0 where no measurement was fused. The 2 x 2
     inverse is written out, so a stack of any leading shape needs no LAPACK call.
     """
-    m = np.isfinite(y)
-    dim = m.sum(axis=-1)
-    yz = np.where(m, y, 0.0)
-    mm = m[..., :, None] & m[..., None, :]
-    Sz = np.where(mm, S, np.eye(2))
+    yz, Sz, dim = _present(y, S)
     a, b, c, d = Sz[..., 0, 0], Sz[..., 0, 1], Sz[..., 1, 0], Sz[..., 1, 1]
     y0, y1 = yz[..., 0], yz[..., 1]
     nis = (y0 * (d * y0 - b * y1) + y1 * (a * y1 - c * y0)) / (a * d - b * c)
     return np.where(dim > 0, nis, np.nan), dim
+
+
+def innovation_nll(y, S):
+    """Gaussian negative log-likelihood of innovations ``y (..., 2)`` with covariances ``S (..., 2, 2)``.
+
+    ``sum(log det S + y^T S^-1 y + dim log 2 pi) / 2`` over the steps (and runs) with a measurement, each
+    over the measurements present (Mehra 1970: the criterion of the innovations' covariance).
+    """
+    nis, dim = normalised_innovations(y, S)
+    _, Sz, _ = _present(y, S)
+    logdet = np.log(Sz[..., 0, 0] * Sz[..., 1, 1] - Sz[..., 0, 1] * Sz[..., 1, 0])
+    return float(0.5 * np.sum(np.where(dim > 0, logdet + nis + dim * np.log(2 * np.pi), 0.0)))
 
 
 def consistency_metrics(t_s, nees, nees_dim, nis, nis_dim, after_s=300.0, nis_bhp=None):

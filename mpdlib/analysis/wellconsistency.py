@@ -22,13 +22,16 @@ splits the BHP error into its mean over the seeds (the mismatch) and its
 spread (the noise).
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from mpdlib import units
 from mpdlib.analysis.consistency import chi2_band
-from mpdlib.analysis.metrics import normalised_innovations
+from mpdlib.analysis.metrics import normalised_errors, normalised_innovations
 from mpdlib.noise import spawn_runs
 from mpdlib.studies.columns import step_std
+from mpdlib.studies.schema import Schema, param
 from mpdlib.validate import check_real
 
 TELEMETRY = {"continuous": {"bhp_interval_s": 1.0, "bhp_delay_s": 0.0},
@@ -98,7 +101,7 @@ class _Collect:
         Phr = P[:, :2, :2]
         self.h_err[k], self.rho_err[k] = e[:, 0], e[:, 1]
         self.h_std[k], self.rho_std[k] = np.sqrt(Phr[:, 0, 0]), np.sqrt(Phr[:, 1, 1])
-        self.nees_hr[k] = np.einsum("ri,ri->r", e, np.linalg.solve(Phr, e[:, :, None])[:, :, 0])
+        self.nees_hr[k] = normalised_errors(e, Phr)
 
 
 def run_case(system, telemetry, tuning, seeds, cache=None, sigma_q_lpm=5.0, **params):
@@ -120,8 +123,7 @@ def run_case(system, telemetry, tuning, seeds, cache=None, sigma_q_lpm=5.0, **pa
     col = _Collect(st.model, st.n_steps, len(seeds))
     rec = Recorder(store_P=False, on_step=col)
     simulate(plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
-    y = np.array([rec.innov[k] for k in range(st.n_steps)])
-    S = np.array([rec.innov_S[k] for k in range(st.n_steps)])
+    y, S = rec.innovations()
     nis, nis_dim = normalised_innovations(y, S)
     return {"t_s": np.arange(st.n_steps) * cfg.dt_s, "q_in_lpm": units.m3s_to_lpm(rec.series("q_in")),
             "bhp_err": col.bhp_err, "bhp_std": col.bhp_std, "h_err": col.h_err, "h_std": col.h_std,
@@ -141,49 +143,49 @@ def over_time(c):
             "anis_band": tuple(b / np.maximum(dims, 1) for b in chi2_band(np.maximum(dims, 1), 1)), "nis_dims": dims}
 
 
+def _inside(v, band):
+    """Fraction of the entries of ``v`` inside ``band = (lo, hi)`` (arrays of ``v``'s shape, or scalars)."""
+    lo, hi = band
+    return float(np.mean((v >= lo) & (v <= hi))) if np.size(v) else float("nan")
+
+
+def _covered(c, name, sel):
+    """Fraction of the steps ``sel`` and runs where ``|error| <= 2 σ`` of state ``name`` (``bhp``, ``h``, ``rho``)."""
+    return float(np.mean(np.abs(c[f"{name}_err"][sel]) <= 2 * c[f"{name}_std"][sel]))
+
+
 def summary(c, after_s=300.0):
     """The case's numbers from ``after_s`` on: coverage, time inside the bands, per flow band, mismatch vs noise."""
     t, q = c["t_s"], c["q_in_lpm"]
     ot = over_time(c)
     after = t >= after_s
-    R = c["n_runs"]
     dims = ot["nis_dims"]
-    nlo, nhi = chi2_band(np.maximum(dims, 1), 1)
     out = {}
     for band, sel in (("all", after), ("low flow", after & (q < FLOW_SPLIT_LPM)),
                       ("normal flow", after & (q >= FLOW_SPLIT_LPM))):
         if not sel.any():
             continue
-        lo, hi = ot["anees_hr_band"]
-        blo, bhi = ot["anees_bhp_band"]
         have = sel & (dims > 0)
-        nsum = np.nansum(c["nis"][have], axis=1)          # sum over the runs at each step: chi2(dims)
-        mean_err = np.mean(c["bhp_err"][sel], axis=1)
+        e = c["bhp_err"][sel]
         out[band] = {
             "steps": int(sel.sum()),
-            "bhp_coverage_2sigma": float(np.mean(np.abs(c["bhp_err"][sel]) <= 2 * c["bhp_std"][sel])),
-            "h_coverage_2sigma": float(np.mean(np.abs(c["h_err"][sel]) <= 2 * c["h_std"][sel])),
-            "rho_coverage_2sigma": float(np.mean(np.abs(c["rho_err"][sel]) <= 2 * c["rho_std"][sel])),
+            **{f"{name}_coverage_2sigma": _covered(c, name, sel) for name in ("bhp", "h", "rho")},
             "anees_hr_mean": float(np.nanmean(ot["anees_hr"][sel])),
-            "anees_hr_inside_frac": float(np.mean((ot["anees_hr"][sel] >= lo) & (ot["anees_hr"][sel] <= hi))),
+            "anees_hr_inside_frac": _inside(ot["anees_hr"][sel], ot["anees_hr_band"]),
             "anees_bhp_mean": float(np.mean(ot["anees_bhp"][sel])),
-            "anees_bhp_inside_frac": float(np.mean((ot["anees_bhp"][sel] >= blo) & (ot["anees_bhp"][sel] <= bhi))),
+            "anees_bhp_inside_frac": _inside(ot["anees_bhp"][sel], ot["anees_bhp_band"]),
             "anis_per_dim_mean": float(np.nansum(c["nis"][have]) / max(np.sum(dims[have]), 1)),
-            "anis_inside_frac": float(np.mean((nsum >= nlo[have]) & (nsum <= nhi[have]))) if have.any()
-            else float("nan"),
-            "bhp_rmse_bar": float(units.pa_to_bar(np.sqrt(np.mean(c["bhp_err"][sel] ** 2)))),
-            "bhp_mismatch_rms_bar": float(units.pa_to_bar(np.sqrt(np.mean(mean_err ** 2)))),
-            "bhp_noise_rms_bar": float(units.pa_to_bar(np.sqrt(np.mean(np.var(c["bhp_err"][sel], axis=1))))),
+            "anis_inside_frac": _inside(ot["anis_per_dim"][have], tuple(b[have] for b in ot["anis_band"])),
+            "bhp_rmse_bar": float(units.pa_to_bar(np.sqrt(np.mean(e ** 2)))),
+            "bhp_mismatch_rms_bar": float(units.pa_to_bar(np.sqrt(np.mean(np.mean(e, axis=1) ** 2)))),
+            "bhp_noise_rms_bar": float(units.pa_to_bar(np.sqrt(np.mean(np.var(e, axis=1))))),
             "bhp_std_mean_bar": float(units.pa_to_bar(np.mean(c["bhp_std"][sel]))),
         }
-    out["n_runs"] = R
+    out["n_runs"] = c["n_runs"]
     return out
 
 
 # --- the chapter ---------------------------------------------------------------------------------
-from dataclasses import dataclass  # noqa: E402
-
-from mpdlib.studies.schema import Schema, param  # noqa: E402
 
 TUNING_LABELS = {"thesis": "thesis's filter", "bias": "model-error state, covariance matching",
                  "flow_bias": "model-error state, flow-dependent (maximum likelihood)"}

@@ -7,10 +7,13 @@ Markdown.
 
 import numpy as np
 
+from mpdlib import units
 from mpdlib.analysis.claims import LOW_FLOW_LARGE
-from mpdlib.analysis.comparisons import VARIANT_LABELS
+from mpdlib.analysis.comparisons import VARIANT_LABELS, own_filter
 from mpdlib.analysis.metrics import maxabs, rmse
+from mpdlib.params import WellParams
 from mpdlib.report.tables import markdown_table
+from mpdlib.studies.tuning import resolve as resolve_tuning
 
 
 def _f3(a, b):
@@ -54,7 +57,7 @@ def states_usable(p, tab, m, riser_area_m2, tvd_m):
     eh = rmse((tab["h_est_m"] - tab["h_true_m"])[after])
     er = rmse((tab["rho_est_kgm3"] - tab["rho_true_kgm3"])[after])
     dh = KICK_VOLUME_M3 / riser_area_m2
-    dp = er * 9.81 * tvd_m / 1e5
+    dp = units.pa_to_bar(er * WellParams().g * tvd_m)
     h_ok = eh < dh and m["h_coverage_2sigma"] >= COVERAGE_OK
     r_ok = dp < WINDOW_BAR and m["rho_coverage_2sigma"] >= COVERAGE_OK
     yes = lambda ok: "**yes**" if ok else "**no**"  # noqa: E731
@@ -85,14 +88,7 @@ def tuning_text(extra, p=None):
     comp = extra.get("tuning_comparison") or {}
     if not comp:
         return ""
-    mine = None
-    if p is not None:
-        from mpdlib.analysis.comparisons import TUNING_RUNS
-        from mpdlib.studies.estimation import StudyConfig
-        from mpdlib.studies.tuning import resolve
-        tun = resolve(StudyConfig.from_params(**{k: v for k, v in p.items() if k in StudyConfig.defaults()}))
-        mine = next((lb for lb, kw in TUNING_RUNS.items()
-                     if kw["design_model"] == p["design_model"] and kw["tuning"] == tun), None)
+    mine = None if p is None else own_filter(p)
     rows = [[f"**{label}** (this chapter's)" if label == mine else label, _f2(v["bhp_rmse_high_flow_bar"]), _f2(v["bhp_rmse_low_flow_bar"]), _f2(v["bhp_coverage_2sigma"]),
              _f2(v["h_coverage_2sigma"]), _f2(v["rho_coverage_2sigma"]), _f2(v["nis_bhp_mean"])]
             for label, v in comp.items()]
@@ -137,15 +133,12 @@ def what_we_ran(p, run_s):
              if p["plant"] == "wellsim" else
              f"the {p['system'].upper()} design model (eqs 3.2–3.4 / 3.5–3.7) with our reconstructed truth and a flow "
              f"disturbance of 5 l/min on the level")
-    from mpdlib.studies.tuning import resolve
-    from mpdlib.studies.estimation import StudyConfig
-    tun = resolve(StudyConfig.from_params(**{k: v for k, v in p.items() if k in StudyConfig.defaults()}))
     est += {"thesis": ", tuned as the thesis's (no model-error state)",
             "bias": ", with a BHP model-error state whose random walk was identified by covariance matching "
                     "(`mpdlib.studies.tuning`)",
             "flow_bias": ", with a BHP model-error state whose noise grows with the flow change and at low flow, "
                          "identified by maximum likelihood from training runs on the rig's own data "
-                         "(`mpdlib.studies.tuning`)"}[tun]
+                         "(`mpdlib.studies.tuning`)"}[resolve_tuning(p)]
     return (f"The plant is {plant}. The sensors add Gaussian noise (σ = {p['sigma_pout_bar']:g} bar on p_out, "
             f"{p['sigma_bhp_bar']:g} bar on BHP). The flows are the reconstructed `{p['flow_profile']}` profile "
             f"×{p['flow_scale']:g} (the thesis's figures are not in its text; see `mpdlib.studies.profiles`). The "

@@ -18,31 +18,25 @@ SHORT = {"thesis": "thesis's", "bias": "bias (matching)", "flow_bias": "flow_bia
 """Short names of the tunings for the tables' narrow column."""
 
 
+def _case_table(summ, band, headers, cells):
+    """A Markdown table with one row per case of ``summ`` that has ``band``: case, filter, then ``cells(b)``."""
+    rows = [[f"{system.upper()}, {tel}", SHORT[tun], *cells(s[band])]
+            for (system, tel, tun), s in summ.items() if band in s]
+    return markdown_table(["case", "filter", *headers], rows)
+
+
 def summary_table(summ, band="all"):
     """One row per case: BHP coverage, ANEES of BHP and of (h, ρ_a), ANIS (each with its steps inside the band)."""
-    rows = []
-    for (system, tel, tun), s in summ.items():
-        b = s.get(band)
-        if b is None:
-            continue
-        rows.append([f"{system.upper()}, {tel}", SHORT[tun], _f(b["bhp_coverage_2sigma"]),
-                     f"{b['anees_bhp_mean']:.3g} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
-                     f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)"])
-    return markdown_table(["case", "filter", "BHP in ±2σ", "ANEES BHP", "ANEES (h, ρ_a)", "ANIS per measurement"],
-                          rows)
+    return _case_table(summ, band, ["BHP in ±2σ", "ANEES BHP", "ANEES (h, ρ_a)", "ANIS per measurement"], lambda b: [
+        _f(b["bhp_coverage_2sigma"]), f"{b['anees_bhp_mean']:.3g} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
+        f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)"])
 
 
 def error_table(summ, band="all"):
     """One row per case: the BHP RMSE split into the mismatch (its mean over the seeds) and the noise, and σ."""
-    rows = []
-    for (system, tel, tun), s in summ.items():
-        b = s.get(band)
-        if b is None:
-            continue
-        rows.append([f"{system.upper()}, {tel}", SHORT[tun], _f(b["bhp_rmse_bar"], 3), _f(b["bhp_mismatch_rms_bar"], 3),
-                     _f(b["bhp_noise_rms_bar"], 3), _f(b["bhp_std_mean_bar"], 3)])
-    return markdown_table(["case", "filter", "BHP RMSE [bar]", "mismatch RMS [bar]", "noise RMS [bar]",
-                           "mean filter σ [bar]"], rows)
+    return _case_table(summ, band, ["BHP RMSE [bar]", "mismatch RMS [bar]", "noise RMS [bar]", "mean filter σ [bar]"],
+                       lambda b: [_f(b[k], 3) for k in ("bhp_rmse_bar", "bhp_mismatch_rms_bar", "bhp_noise_rms_bar",
+                                                        "bhp_std_mean_bar")])
 
 
 def verdict(summ, n_runs):

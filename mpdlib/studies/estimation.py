@@ -12,7 +12,7 @@ metrics of :func:`mpdlib.analysis.metrics.estimation_metrics`.
 """
 
 import os
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -29,7 +29,7 @@ from mpdlib.studies.columns import estimation_table
 from mpdlib.studies.loop import Recorder, simulate
 from mpdlib.studies.profiles import PROFILE_NAMES
 from mpdlib.studies.schema import Schema, param
-from mpdlib.studies.tuning import TUNINGS
+from mpdlib.studies.tuning import TUNINGS, noise as tuning_noise, resolve as resolve_tuning
 
 _DESIGN = {"plant": ("design",)}
 _WHY_DESIGN = "the high-fidelity well's density and friction come from its mud, and it has no flow disturbance"
@@ -202,10 +202,8 @@ def run_study(*, cache=None, **params):
     windows = [("pout", *w) for w in cfg.pout_outages_s] + [("bhp", *w) for w in cfg.bhp_outages_s]
     metrics = estimation_metrics(tab, windows=windows)
     metrics.update(run_consistency(rec, tab))
-    from dataclasses import asdict
-    from mpdlib.studies import tuning
-    noise = tuning.noise(cfg)
-    metrics["tuning"] = tuning.resolve(cfg)
+    noise = tuning_noise(cfg)
+    metrics["tuning"] = resolve_tuning(cfg)
     metrics["tuning_noise"] = None if noise is None else asdict(noise)
     metrics["n_rollbacks"] = int(s.fusion.rollbacks)
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
@@ -228,9 +226,7 @@ def run_consistency(rec, tab, after_s=300.0):
     X, P = rec.states()
     err = np.column_stack([tab["h_est_m"] - tab["h_true_m"], tab["rho_est_kgm3"] - tab["rho_true_kgm3"]])
     nees = normalised_errors(err, P[:, :2, :2])
-    N = len(tab["t_s"])
-    y = np.array([rec.innov.get(k, np.full(2, np.nan)) for k in range(N)])
-    S = np.array([rec.innov_S.get(k, np.full((2, 2), np.nan)) for k in range(N)])
+    y, S = rec.innovations()
     nis, dim = normalised_innovations(y, S)
     return consistency_metrics(tab["t_s"], nees, 2, nis, dim, after_s, nis_bhp=y[:, 1] ** 2 / S[:, 1, 1])
 

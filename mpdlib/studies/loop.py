@@ -97,6 +97,14 @@ class Recorder:
         """Estimates ``(N, [R,] n)`` and, if kept, covariances ``(N, [R,] n, n)``."""
         return np.array(self.x), (np.array(self.P) if self.store_P else None)
 
+    def innovations(self, start=0):
+        """Innovations ``(N', [R,] 2)`` and their covariances ``(N', [R,] 2, 2)`` of the steps from ``start`` on.
+
+        Over the slots (p_out, BHP), NaN where a measurement was absent (see :meth:`on_update`).
+        """
+        steps = range(start, len(self.out))
+        return np.array([self.innov[k] for k in steps]), np.array([self.innov_S[k] for k in steps])
+
 
 def simulate(plant, sensors, fusion, controller, n_steps, dt, recorder=None):
     """Run the loop of the module docstring for ``n_steps`` grid steps of ``dt`` seconds.

@@ -219,8 +219,7 @@ def run_batch(cfg=None, seeds=None, progress=False, store_P=True, **params):
     tab = estimation_table(rec, model, st.simple, cfg.dt_s, stds=(cons.bhp_std, cons.fqref_std))
     columns = {c: (v if v.ndim == 1 else v.T) for c, v in tab.items()}
     X, P = rec.states()
-    innov = np.array([rec.innov[k] for k in range(N)])            # (N, R, 2)
-    innov_S = np.array([rec.innov_S[k] for k in range(N)])        # (N, R, 2, 2)
+    innov, innov_S = rec.innovations()                            # (N, R, 2), (N, R, 2, 2)
     nis, nis_dim = normalised_innovations(innov, innov_S)
     x_true = np.concatenate([np.stack([rec.series("h"), rec.series("rho_a")], axis=-1),
                              np.broadcast_to(theta_true, (N, R, fr.n))], axis=-1)

@@ -100,10 +100,14 @@ those of :data:`ML_BOUNDS` are identified, the flow-correlated pair only set by 
 
 
 def resolve(cfg):
-    """The tuning a study runs: its ``tuning``, with ``auto`` resolved by its plant."""
-    if cfg.tuning == "auto":
-        return "thesis" if cfg.plant == "design" else "flow_bias"
-    return cfg.tuning
+    """The tuning a study runs: its ``tuning``, with ``auto`` resolved by its plant.
+
+    ``cfg`` is a :class:`~mpdlib.studies.estimation.StudyConfig` or a dict of its parameters (a page's ``p``).
+    """
+    tun, plant = (cfg["tuning"], cfg["plant"]) if isinstance(cfg, dict) else (cfg.tuning, cfg.plant)
+    if tun == "auto":
+        return "thesis" if plant == "design" else "flow_bias"
+    return tun
 
 
 def has_bias(name):
@@ -116,12 +120,34 @@ def store_key(name, design_model):
     return f"{name}/{design_model}"
 
 
-def _stored(spec, system, name, design_model):
+_TABLE = {}
+
+
+def stored_table():
+    """The contents of :data:`STORE` (``{}`` without the file), read once per change of the file."""
     if not os.path.exists(STORE):
-        return None
-    with open(STORE) as f:
-        table = json.load(f)
-    entry = table.get(spec.name, {})
+        return {}
+    stamp = os.stat(STORE).st_mtime_ns
+    if _TABLE.get("stamp") != stamp:
+        with open(STORE) as f:
+            _TABLE.update(stamp=stamp, table=json.load(f))
+    return _TABLE["table"]
+
+
+def unset_params(name):
+    """The ``bias_*`` study parameters that tuning ``name`` does not use, at their defaults (to switch a study to it).
+
+    ``thesis`` uses none of them; ``bias`` uses only the random walk (and the initial std); ``flow_bias`` all.
+    """
+    used = {"thesis": (), "bias": ("bias_rw_bar",), "flow_bias": tuple(FLOW_PARAMS.values())}[name]
+    out = {par: None for par in FLOW_PARAMS.values() if par not in used}
+    if name == "thesis":
+        out["bias_std_bar"] = 1.0
+    return out
+
+
+def _stored(spec, system, name, design_model):
+    entry = stored_table().get(spec.name, {})
     if entry.get("well_key") != spec.key():
         return None
     return entry.get(system, {}).get(store_key(name, design_model))
@@ -174,7 +200,7 @@ def innovation_stats(params, seeds=TRAIN_SEEDS, cache=None):
     ``sum(log det S + y^T S^-1 y) / 2`` over the steps after :data:`WARMUP_S`),
     ``nis_bhp_mean`` (mean ``y_b^2 / S_bb`` of the BHP innovations) and ``n_bhp``.
     """
-    from mpdlib.analysis.metrics import normalised_innovations
+    from mpdlib.analysis.metrics import innovation_nll
     from mpdlib.studies.build import build_study
     from mpdlib.studies.estimation import StudyConfig
     from mpdlib.studies.loop import Recorder, simulate
@@ -184,23 +210,16 @@ def innovation_stats(params, seeds=TRAIN_SEEDS, cache=None):
         st = build_study(cfg, cache=cache, seeds=list(seeds))
         rec = Recorder(store_P=False)
         simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
-        y = np.array([rec.innov[k] for k in range(k0, st.n_steps)])          # (N, R, 2)
-        S = np.array([rec.innov_S[k] for k in range(k0, st.n_steps)])        # (N, R, 2, 2)
+        y, S = rec.innovations(k0)                       # (N, R, 2), (N, R, 2, 2)
     else:                                                # a filter the batch does not have: one run per seed
-        ys, Ss = [], []
+        runs = []
         for seed in seeds:
             st = build_study(cfg.replace(seed=int(seed)), cache=cache)
             rec = Recorder(store_P=False)
             simulate(st.plant, st.sensors, st.fusion, st.controller, st.n_steps, cfg.dt_s, rec)
-            ys.append([rec.innov[k] for k in range(k0, st.n_steps)])
-            Ss.append([rec.innov_S[k] for k in range(k0, st.n_steps)])
-        y, S = np.moveaxis(np.array(ys), 0, 1), np.moveaxis(np.array(Ss), 0, 1)
-    nis, dim = normalised_innovations(y, S)
-    m = np.isfinite(y)
-    Sz = np.where(m[..., :, None] & m[..., None, :], S, np.eye(2))
-    logdet = np.log(Sz[..., 0, 0] * Sz[..., 1, 1] - Sz[..., 0, 1] * Sz[..., 1, 0])
-    have = dim > 0
-    nll = 0.5 * np.sum(np.where(have, logdet + nis + dim * np.log(2 * np.pi), 0.0)) / len(seeds)
+            runs.append(rec.innovations(k0))
+        y, S = (np.stack([r[i] for r in runs], axis=1) for i in (0, 1))
+    nll = innovation_nll(y, S) / len(seeds)
     yb, Sb = y[..., 1], S[..., 1, 1]
     hb = np.isfinite(yb)
     return {"nll": float(nll), "nis_bhp_mean": float(np.mean(yb[hb] ** 2 / Sb[hb])), "n_bhp": int(hb.sum())}
@@ -233,12 +252,17 @@ def identify(cfg, name, seeds=TRAIN_SEEDS, cache=None, t_end_s=None, log=None, d
     if t_end_s is not None:
         base["t_end_s"] = float(t_end_s)
     cache = {} if cache is None else cache
-    n = [0]
+    n = [0]                              # training evaluations run
+
+    seen = {}
 
     def stats(**v):
+        key = tuple(sorted(v.items()))
+        if key in seen:                  # brentq asks again for the bracket's ends
+            return seen[key]
         n[0] += 1
         p = {**base, **{FLOW_PARAMS[k]: float(x) for k, x in v.items()}}
-        out = innovation_stats(p, seeds, cache)
+        out = seen[key] = innovation_stats(p, seeds, cache)
         if log is not None:
             log("  " + ", ".join(f"{k} = {x:.3g}" for k, x in v.items())
                 + f": NLL {out['nll']:.2f}, BHP NIS {out['nis_bhp_mean']:.3f}")

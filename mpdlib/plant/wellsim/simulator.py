@@ -130,9 +130,9 @@ class WellSimulator:
         for _ in range(100):        # the string is compressed by the pressure it holds: check and step up
             self.hyd.crack = crack
             p = self.hyd.steady_pressures(w0, p_out)
-            if crack > 0.0 and self.hyd.p_gas + self.hyd.steady_top(p, 0.0) >= self.config.p0:
-                return crack
             imbalance = self.config.p0 - (self.hyd.p_gas + self.hyd.steady_top(p, 0.0))
+            if crack > 0.0 and imbalance <= 0.0:
+                return crack
             crack = max(crack + CRACK_STEP, CRACK_STEP * np.ceil(imbalance / CRACK_STEP))
         raise ValueError(f"dsv_crack = None: no cracking pressure up to {crack / 1e5:g} bar holds the string full at "
                          f"rest at h = {h:g} m; give dsv_crack (a well file's dsv_crack_bar), allowed range "
