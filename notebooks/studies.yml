@@ -185,7 +185,8 @@ chapters:
       slow dynamics and pumps that hit their saturation point, and tracking on estimated BHP that is slower
       but close to tracking on measured BHP.
     notebook: control.md
-    parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0}
+    parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0, followable_low_bar: 1665.0,
+                 followable_end_bar: 1675.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-tracking-ors:
     title: "ORS set-point tracking with extraction and fill pump (thesis 8.2)"
@@ -193,7 +194,7 @@ chapters:
       Section 8.2 (figures 8.4, 8.5): the ORS system, extraction and fill pump manipulated, the same set-point
       staircase with steps every 500 s on measured BHP and every 800 s on estimated BHP.
     notebook: control.md
-    parameters: {system: ors, scenario: tracking, step_every_measured_s: 500.0, step_every_estimated_s: 800.0}
+    parameters: {system: ors, scenario: tracking, step_every_s: 500.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-connection-ors:
     title: "ORS pipe connection under PI control, with and without friction feed-forward (thesis 8.2)"
@@ -204,13 +205,24 @@ chapters:
       and vanishes at zero flow; with BHP missing below 400 l/min (about 1650 s without BHP) the estimate is
       off, yet the true deviation is smaller.
     notebook: control.md
-    parameters: {system: ors, scenario: connection, feedforward_compare: true, physics_sensitivity: true}
+    parameters: {system: ors, scenario: connection, feedforward_compare: true, physics_sensitivity: true,
+                 plan_compare: true}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+  control-connection-agr:
+    title: "AGR pipe connection: the thesis's PI, a planned connection within ±2.5 bar, and a main-pump trip"
+    thesis: >-
+      Not in the thesis, which runs its connection in the ORS system only (section 8.2). The same connection in
+      AGR: q_in ramps from 500 l/min to zero, stays there 1000 s and ramps back, with the set point at 1660 bar
+      and the extraction pump as the only handle. With q_in at zero the AGR level can only fall, so the riser
+      must be charged before the main pump stops.
+    notebook: control.md
+    parameters: {system: agr, scenario: connection, mud_rho_ref_kgm3: 1840.0, plan_compare: true}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-summary:
     title: "Control summary: KPIs of every closed-loop run and the thesis's claims"
     notebook: control-summary.md
     parameters: {}
-    after: [control-tracking-agr, control-tracking-ors, control-connection-ors]
+    after: [control-tracking-agr, control-tracking-ors, control-connection-ors, control-connection-agr]
   other-wells:
     title: "Other wells: does the model do better where friction is a larger share of BHP? (thesis 9.2)"
     thesis: >-

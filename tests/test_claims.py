@@ -14,8 +14,8 @@ def fake_metrics():
            "bhp_max_below_80lpm_bar": 1.0, "bhp_max_high_flow_bar": 1.0,
            "variants": {"tiny_friction_prior": {"fqref_err_final_rel": -0.07}},
            "variant_labels": {"tiny_friction_prior": "σ₀(friction) = 0.1 %"}}
-    ctl = {"runs": {"measured": {"time_saturated_s": 100.0, "max_abs_dev_after_ramp_up_bar": 11.0,
-                                 "iae_bar_s": 100.0},
+    ctl = {"runs": {"thesis_steps": {"time_at_pump_limit_s": 100.0},
+                    "measured": {"max_abs_dev_after_ramp_up_bar": 11.0, "iae_bar_s": 100.0, "max_abs_dev_bar": 8.9},
                     "estimated": {"iae_bar_s": 110.0, "max_abs_dev_bar": 9.0},
                     "estimated_gated": {"max_abs_dev_bar": 7.0}},
            "run_parameters": {"estimated_gated": {"bhp_min_flow_lpm": 400.0}},
@@ -111,9 +111,10 @@ def test_control_claims_read_run_keys_not_display_labels():
 
 
 @pytest.mark.parametrize("chapter, run, key, value, claim, verdict", [
-    ("control-tracking-agr", "measured", "time_saturated_s", 0.0, 0, "contradicted"),
+    ("control-tracking-agr", "thesis_steps", "time_at_pump_limit_s", 0.0, 0, "contradicted"),
     ("control-connection-ors", "measured", "max_abs_dev_after_ramp_up_bar", 8.0, 1, "differs"),
-    ("control-tracking-agr", "estimated", "iae_bar_s", 200.0, 2, "differs"),
+    ("control-tracking-agr", "estimated", "max_abs_dev_bar", 9.5, 2, "differs"),
+    ("control-tracking-agr", "estimated", "iae_bar_s", 90.0, 2, "differs"),
     ("control-connection-ors", "estimated_gated", "max_abs_dev_bar", 12.0, 3, "contradicted"),
 ])
 def test_control_claims_follow_the_run_keyed_numbers(chapter, run, key, value, claim, verdict):

@@ -38,7 +38,7 @@ def test_closed_loop_smoke(system, scenario, feedback):
     assert abs(t["bhp_true_bar"][0] - t["ref_bar"][0]) < 0.05
     m = r.metrics
     for k in ("max_abs_dev_bar", "iae_bar_s", "ise_bar2_s", "time_outside_2p5_bar_s", "time_outside_5_bar_s",
-              "travel_q_out_lpm", "travel_q_fill_lpm", "time_saturated_s", "est_rmse_bar"):
+              "travel_q_out_lpm", "travel_q_fill_lpm", "time_at_pump_limit_s", "est_rmse_bar", "duration_s", "rmse_bar"):
         assert np.isfinite(m[k]) and m[k] >= 0.0
     assert m["iae_bar_s"] == pytest.approx(np.sum(np.abs(t["bhp_true_bar"] - t["ref_bar"])))
 
@@ -55,7 +55,7 @@ def test_tracking_step_saturates_and_moves_bhp_at_the_riser_rate():
     slope = (t["bhp_true_bar"][900] - t["bhp_true_bar"][700]) / 200.0   # bar/s
     expected = -1872.0 * 9.81 * (1000.0 / 60000.0) / 0.652 / 1e5         # rho_a g dq / A, bar/s
     assert slope == pytest.approx(expected, rel=0.1)
-    assert r.metrics["time_saturated_s"] > 200.0
+    assert r.metrics["time_at_pump_limit_s"] > 200.0
 
 
 def test_bad_control_inputs_refused():

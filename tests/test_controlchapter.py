@@ -37,9 +37,12 @@ class Fake:
 
 def fake_metrics(i, connection=False):
     m = {k: float(10 * i + j + 1) for j, (k, _, _) in enumerate(kp.KPIS)}
+    m["fraction_outside_2p5_bar"] = m["time_outside_2p5_bar_s"] / m["duration_s"]
     if connection:
         m["max_abs_dev_after_ramp_up_bar"] = 11.0 + i
         m["max_abs_dev_during_hold_bar"] = 1.0
+    else:
+        m["overshoot_pct"] = 5.0
     return m
 
 
@@ -72,8 +75,10 @@ def test_the_notebooks_parameters_cell_is_the_schemas(schema, notebook):
 
 def test_the_chapter_keeps_its_parameters_names_and_defaults():
     assert ControlChapter.defaults() == dict(
-        system="agr", well="thesis", well_overrides={}, scenario="tracking", step_every_measured_s=1000.0, step_every_estimated_s=1000.0,
+        system="agr", well="thesis", well_overrides={}, scenario="tracking", step_every_s=1000.0,
+        followable_low_bar=None, followable_end_bar=None, ref_rate_fraction=0.6, ref_dwell_s=300.0,
         q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False,
+        plan_compare=False, conn_band_bar=2.5, band_sweep_bar=[1.0, 2.5, 5.0],
         physics_sensitivity=False, tau_c_s=300.0, t_end_s=None, seed=1, wellsim_cells=100)
 
 
@@ -87,7 +92,8 @@ def test_the_physics_sensitivity_reruns_the_measured_connection_with_well_overri
     for k, label, over in SENSITIVITY:
         lab, kw = sp[k]
         assert lab == label and kw["well_overrides"] == {"mud_n": 0.7, **over}
-        assert {**kw, "well_overrides": base["well_overrides"]} == base     # only the well differs
+        # only the well differs, and the logged estimator is the thesis's (no fresh tuning for a changed well)
+        assert {**kw, "well_overrides": base["well_overrides"]} == {**base, "tuning": "thesis"}
     with pytest.raises(ValueError, match="physics_sensitivity"):
         ControlChapter.from_params(system="ors", physics_sensitivity=True)    # tracking: refused
     fake = lambda **kw: type("R", (), {"metrics": {"max_abs_dev_bar": len(kw["well_overrides"]), "iae_bar_s": 1.0,
@@ -102,29 +108,51 @@ def test_the_physics_sensitivity_reruns_the_measured_connection_with_well_overri
     assert sensitivity_sentence(rows, 1.0).endswith("changes with the variant: it hangs on the gel model.")
 
 
-def test_a_tracking_chapter_runs_measured_and_estimated_bhp_with_their_own_steps():
-    cfg = ControlChapter.from_params(system="ors", step_every_measured_s=500.0, step_every_estimated_s=800.0)
+def test_a_tracking_chapter_runs_the_thesis_steps_and_one_followable_reference_for_both_feedbacks():
+    cfg = ControlChapter.from_params(system="ors", step_every_s=500.0, followable_low_bar=1650.0)
     p = plan(cfg)
-    assert list(p) == ["measured", "estimated"]
-    assert (p["measured"]["feedback"], p["measured"]["step_every_s"]) == ("measured", 500.0)
-    assert (p["estimated"]["feedback"], p["estimated"]["step_every_s"]) == ("estimated", 800.0)
-    assert run_labels(cfg) == {"measured": "measured BHP", "estimated": "estimated BHP"}
+    assert list(p) == ["thesis_steps", "measured", "estimated"]
+    assert (p["thesis_steps"]["feedback"], p["thesis_steps"]["step_every_s"]) == ("measured", 500.0)
+    assert "reference" not in p["thesis_steps"] and "ref_low_bar" not in p["thesis_steps"]
+    for k in ("measured", "estimated"):     # the same reference for both feedbacks
+        assert (p[k]["feedback"], p[k]["reference"], p[k]["ref_low_bar"]) == (k, "followable", 1650.0)
+        assert {**p[k], "feedback": "x"} == {**p["measured"], "feedback": "x"}
+    assert run_labels(cfg) == {"thesis_steps": "thesis's steps every 500 s, measured BHP",
+                               "measured": "followable reference, measured BHP",
+                               "estimated": "followable reference, estimated BHP"}
 
 
 def test_a_connection_chapter_adds_the_gated_run_and_the_feedforward_twins():
     cfg = ControlChapter.from_params(**CONN, bhp_min_flow_lpm=350.0)
     p = plan(cfg)
-    assert tuple(p) == RUN_KEYS
+    assert tuple(p) == ("measured", "estimated", "estimated_gated", "measured_ff", "estimated_ff",
+                        "estimated_gated_ff")
     assert p["estimated_gated"]["bhp_min_flow_lpm"] == 350.0 and "bhp_min_flow_lpm" not in p["estimated"]
     assert all(p[k]["feedforward"] for k in p if k.endswith("_ff"))
     assert not any("feedforward" in p[k] for k in p if not k.endswith("_ff"))
     for k in ("measured", "estimated", "estimated_gated"):
         assert {**p[k], "feedforward": True} == p[k + "_ff"]
     labels = run_labels(cfg)
-    assert labels["estimated_gated"] == "estimated BHP, none below 350 l/min"
-    assert labels["estimated_gated_ff"] == "estimated BHP, none below 350 l/min + feed-forward"
+    assert labels["estimated_gated"] == "thesis's PI, estimated BHP (none below 350 l/min)"
+    assert labels["estimated_gated_ff"] == "thesis's PI, estimated BHP (none below 350 l/min) + feed-forward"
     assert list(plan(ControlChapter.from_params(system="ors", scenario="connection"))) == \
         ["measured", "estimated", "estimated_gated"]
+
+
+def test_the_planned_runs_and_the_trip_feed_back_what_their_keys_say():
+    cfg = ControlChapter.from_params(system="ors", scenario="connection", plan_compare=True, conn_band_bar=3.0)
+    p = plan(cfg)
+    assert tuple(p)[3:] == ("planned_measured", "planned_estimated_gated", "planned_estimated_gated_pi_to_zero",
+                            "trip_measured", "trip_estimated_gated")
+    assert set(p) <= set(RUN_KEYS)
+    for k, kw in p.items():          # "estimated" in the key exactly when the run feeds back estimated BHP
+        assert ("estimated" in k) == (kw["feedback"] == "estimated")
+    assert all(p[k]["conn_plan"] and p[k]["conn_band_bar"] == 3.0 for k in p if k.startswith("planned"))
+    assert p["planned_estimated_gated"]["pause_below_lpm"] == 400.0          # open loop below the mud-pulse cutoff
+    assert p["planned_estimated_gated_pi_to_zero"]["pause_below_lpm"] == p["planned_measured"]["pause_below_lpm"]
+    assert p["trip_measured"]["scenario"] == p["trip_estimated_gated"]["scenario"] == "trip"
+    for kw in p.values():
+        ControlConfig.from_params(**kw)
 
 
 def test_every_run_of_the_plan_is_a_valid_study_with_the_chapters_common_parameters():
@@ -135,8 +163,9 @@ def test_every_run_of_the_plan_is_a_valid_study_with_the_chapters_common_paramet
 
 
 @pytest.mark.parametrize("kw, message", [
-    (dict(scenario="connection", step_every_measured_s=500.0),
-     r"step_every_measured_s = 500 is ignored with scenario = 'connection'"),
+    (dict(scenario="connection", step_every_s=500.0),
+     r"step_every_s = 500 is ignored with scenario = 'connection'"),
+    (dict(scenario="connection", conn_band_bar=1.0), r"conn_band_bar = 1 is ignored with plan_compare = False"),
     (dict(feedforward_compare=True), r"feedforward_compare = True is ignored with scenario = 'tracking'"),
     (dict(scenario="connection", bhp_min_flow_lpm=0.0), r"bhp_min_flow_lpm = 0 l/min is out of range"),
     (dict(q_in_lpm=2500.0), r"q_in_lpm = 2500 .* exceed the pump limit; allowed range \[0, 2000\] l/min"),
@@ -165,13 +194,14 @@ def test_the_metrics_file_keys_runs_by_identifier_and_the_csv_keeps_its_layout(t
     doc = json.loads(Path(json_path).read_text())
     assert doc["chapter"] == "ch" and doc["parameters"] == cfg.asdict()
     m = doc["metrics"]
-    assert list(m["runs"]) == list(m["run_parameters"]) == list(m["run_labels"]) == list(RUN_KEYS)
+    assert list(m["runs"]) == list(m["run_parameters"]) == list(m["run_labels"]) == list(plan(cfg))
     assert m["run_labels"] == labels and m["runs"]["estimated"] == runs["estimated"].metrics
     assert m["run_parameters"]["estimated_gated"]["bhp_min_flow_lpm"] == 400.0 and m["hold"] == {"dh_m": 1.5}
     rows = list(csv.reader(Path(csv_path).open()))
     assert rows[0] == ["run"] + list(runs["measured"].table)
-    assert len(rows) == 1 + 5 * len(RUN_KEYS)
-    assert rows[1][0] == "measured BHP" and rows[-1][0] == "estimated BHP, none below 400 l/min + feed-forward"
+    assert len(rows) == 1 + 5 * len(plan(cfg))
+    assert rows[1][0] == "thesis's PI, measured BHP"
+    assert rows[-1][0] == "thesis's PI, estimated BHP (none below 400 l/min) + feed-forward"
     assert float(rows[2][3]) == pytest.approx(1660.1)   # bhp_true_bar at t = 1 s
     with pytest.raises(ValueError, match=r"no display label for run\(s\) \['estimated_gated_ff'\]"):
         chapter_document("ch", cfg, runs, {k: v for k, v in labels.items() if k != "estimated_gated_ff"})
@@ -209,20 +239,24 @@ def test_the_kpi_table_has_one_row_per_run_and_the_ramp_up_column_for_a_connecti
     cfg = ControlChapter.from_params(**CONN)
     metrics, labels = {k: r.metrics for k, r in fake_runs(cfg).items()}, run_labels(cfg)
     headers, rows = kp.kpi_table(metrics, labels, "connection")
-    assert headers[:3] == ["run", "max abs(BHP − ref) [bar]", "max abs(BHP − ref) from the ramp-up on [bar]"]
+    assert headers[:5] == ["run", "duration [s]", "RMSE [bar]", "max abs(BHP − ref) [bar]",
+                           "max abs(BHP − ref) from the ramp-up on [bar]"]
     assert len(headers) == 2 + len(kp.KPIS) and [r[0] for r in rows] == list(labels.values())
-    assert rows[1][2] == metrics["estimated"]["max_abs_dev_after_ramp_up_bar"]
-    headers, rows = kp.kpi_table({"measured": metrics["measured"]}, labels, "tracking")
-    assert len(headers) == 1 + len(kp.KPIS) and rows[0][1:] == [metrics["measured"][k] for k, _, _ in kp.KPIS]
+    assert rows[1][4] == metrics["estimated"]["max_abs_dev_after_ramp_up_bar"]
+    tcfg = ControlChapter.from_params(system="ors")
+    tm = {k: r.metrics for k, r in fake_runs(tcfg).items()}
+    headers, rows = kp.kpi_table({"measured": tm["measured"]}, run_labels(tcfg), "tracking")
+    assert len(headers) == 2 + len(kp.KPIS) and "overshoot [%]" in headers
+    assert rows[0][1:] == [tm["measured"][k] for k, _ in kp.kpi_columns("tracking")]
 
 
 def test_the_findings_follow_the_numbers():
-    m = {"measured": dict(time_saturated_s=0.0, iae_bar_s=100.0, time_outside_5_bar_s=30.0, max_abs_dev_bar=9.0,
+    m = {"measured": dict(iae_bar_s=100.0, time_outside_5_bar_s=30.0, max_abs_dev_bar=9.0,
                           max_abs_dev_after_ramp_up_bar=10.0, est_max_bar=1.0),
-         "estimated": dict(time_saturated_s=5.0, iae_bar_s=150.0, time_outside_5_bar_s=40.0, max_abs_dev_bar=8.0,
-                           est_max_bar=2.0),
-         "estimated_gated": dict(iae_bar_s=120.0, max_abs_dev_bar=8.0, est_max_bar=3.0)}
-    assert kp.saturation(m) == {"measured_s": 0.0, "estimated_s": 5.0, "seen": False}
+         "estimated": dict(iae_bar_s=150.0, time_outside_5_bar_s=40.0, max_abs_dev_bar=8.0, est_max_bar=2.0),
+         "estimated_gated": dict(iae_bar_s=120.0, max_abs_dev_bar=8.0, est_max_bar=3.0),
+         "thesis_steps": dict(time_at_pump_limit_s=0.0, duration_s=900.0)}
+    assert kp.saturation(m) == {"limit_s": 0.0, "duration_s": 900.0, "seen": False}
     assert kp.tracking(m)["iae_ratio"] == 1.5 and kp.tracking(m)["outside_5_estimated_s"] == 40.0
     assert kp.ramp_up(m) == {"max_dev_bar": 10.0, "above_thesis": False}     # "more than 10 bar"
     g = kp.gated(m)
@@ -260,7 +294,8 @@ def test_the_hold_window_reads_the_change_over_the_stopped_main_pump():
 # --------------------------------------------------------------------------- the summary page
 def summary_docs(tmp_path, relabel=False):
     for cid, kw in (("control-tracking-agr", dict(system="agr")), ("control-tracking-ors", dict(system="ors")),
-                    ("control-connection-ors", CONN)):
+                    ("control-connection-ors", {**CONN, "plan_compare": True}),
+                    ("control-connection-agr", dict(system="agr", scenario="connection", plan_compare=True))):
         cfg = ControlChapter.from_params(**kw)
         runs = fake_runs(cfg)
         labels = {k: f"x{j}" for j, k in enumerate(runs)} if relabel else run_labels(cfg)
@@ -271,16 +306,23 @@ def summary_docs(tmp_path, relabel=False):
 def test_the_summary_reads_every_chapter_and_orders_its_claims(tmp_path):
     docs = summary_docs(tmp_path)
     headers, rows = cs.kpi_table(docs)
-    assert headers[:3] == ["chapter", "run", "max dev [bar]"] and len(rows) == 2 + 2 + 6
-    assert rows[0][:2] == ["{doc}`control-tracking-agr`", "measured BHP"]
+    assert headers[:5] == ["chapter", "run", "duration [s]", "RMSE [bar]", "max dev [bar]"]
+    assert len(rows) == 3 + 3 + 11 + 8
+    assert rows[0][:2] == ["{doc}`control-tracking-agr`", "thesis's steps every 1000 s, measured BHP"]
     claims = cs.claims(docs)
     texts = [c[0] for c in claims]
-    assert texts[0].startswith("more than 10 bar") and texts[1].startswith("with BHP missing")
+    assert texts[0].startswith("more than 10 bar") and texts[1].startswith("with BHP missing")   # ORS only
     assert texts[2].endswith("(AGR)") and texts[3] == "the pumps saturate (AGR tracking)"
-    assert texts[4].endswith("(ORS)") and texts[5] == "the pumps saturate (ORS tracking)"
-    assert texts[6:] == [f"beyond the thesis: friction feed-forward on the connection ({x})"
-                         for x in ("measured BHP", "estimated BHP", "estimated BHP, none below 400 l/min")]
+    assert texts[4].startswith("beyond the thesis: followable reference") and texts[4].endswith("(AGR)")
+    assert texts[5].endswith("(ORS)") and texts[6] == "the pumps saturate (ORS tracking)"
+    assert [t[-5:] for t in texts[8:10]] == ["(ORS)", "(AGR)"] and texts[8].startswith("beyond the thesis: planned")
+    assert texts[10:] == [f"beyond the thesis: friction feed-forward on the connection ({x})"
+                          for x in ("thesis's PI, measured BHP", "thesis's PI, estimated BHP",
+                                    "thesis's PI, estimated BHP (none below 400 l/min)")]
     assert all(len(c) == 3 and c[2] for c in claims)
+    headers, rows = cs.approach_table(docs)
+    assert [r[1] for r in rows] == ["thesis's PI", "thesis's PI + friction feed-forward", "planned connection",
+                                    "thesis's PI", "planned connection"]
 
 
 def test_the_summary_claims_do_not_depend_on_the_display_labels(tmp_path):
@@ -292,14 +334,17 @@ def test_the_summary_claims_do_not_depend_on_the_display_labels(tmp_path):
 def test_the_summary_verdicts_follow_the_numbers(tmp_path):
     docs = summary_docs(tmp_path)
     runs = docs["control-tracking-agr"]["metrics"]["runs"]
-    runs["estimated"]["iae_bar_s"] = 1.4 * runs["measured"]["iae_bar_s"]
-    runs["measured"]["time_saturated_s"] = 0.0
+    claim = "on estimated BHP tracking is slower but close to measured BHP (AGR)"
+    runs["estimated"]["iae_bar_s"] = 2.4 * runs["measured"]["iae_bar_s"]       # slower ...
+    runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"] + 0.4   # ... but close
+    runs["thesis_steps"]["time_at_pump_limit_s"] = 0.0
     v = {c[0]: c[2] for c in cs.claims(docs)}
-    assert v["on estimated BHP tracking is slower but close to measured BHP (AGR)"] == "confirmed"
-    assert v["the pumps saturate (AGR tracking)"] == "not seen"
-    runs["estimated"]["iae_bar_s"] = 1.6 * runs["measured"]["iae_bar_s"]
-    assert {c[0]: c[2] for c in cs.claims(docs)}[
-        "on estimated BHP tracking is slower but close to measured BHP (AGR)"] == "differs"
+    assert v[claim] == "confirmed" and v["the pumps saturate (AGR tracking)"] == "not seen"
+    runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"] + 0.6   # not close
+    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "differs"
+    runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"]
+    runs["estimated"]["iae_bar_s"] = 0.9 * runs["measured"]["iae_bar_s"]       # not slower
+    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "differs"
 
 
 def test_the_summary_refuses_unknown_or_repeated_chapters_and_names_a_missing_file(tmp_path):

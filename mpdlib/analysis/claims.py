@@ -177,8 +177,9 @@ def _switched(m):
 
 
 def _saturate(m):
-    t = get(m, "control-tracking-agr", "runs", "measured", "time_saturated_s")
-    return (f"AGR tracking on measured BHP: {t:.0f} s at a pump limit", "confirmed" if t > 0 else "contradicted",
+    t = get(m, "control-tracking-agr", "runs", "thesis_steps", "time_at_pump_limit_s")
+    return (f"AGR tracking on the thesis's steps, measured BHP: {t:.0f} s at a pump limit",
+            "confirmed" if t > 0 else "contradicted",
             "A 5 bar step needs tens of metres of level; at 1000 l/min of imbalance that takes longer than a step.")
 
 
@@ -189,13 +190,17 @@ def _connection(m):
 
 
 def _est_vs_meas(m):
-    e = get(m, "control-tracking-agr", "runs", "estimated", "iae_bar_s")
-    me = get(m, "control-tracking-agr", "runs", "measured", "iae_bar_s")
-    close = 0.8 <= e / me <= 1.25
-    return (f"AGR tracking (same steps): IAE {e:.0f} on estimated vs {me:.0f} bar·s on measured BHP",
+    from mpdlib.analysis.controlkpis import slower_but_close
+    e = get(m, "control-tracking-agr", "runs", "estimated", "max_abs_dev_bar")
+    me = get(m, "control-tracking-agr", "runs", "measured", "max_abs_dev_bar")
+    ie = get(m, "control-tracking-agr", "runs", "estimated", "iae_bar_s")
+    im = get(m, "control-tracking-agr", "runs", "measured", "iae_bar_s")
+    close = slower_but_close(e, me, ie, im)
+    return (f"AGR tracking (the same followable reference): max dev {e:.2f} on estimated vs {me:.2f} bar on "
+            f"measured BHP, IAE ratio {ie / im:.2f}",
             "confirmed" if close else "differs",
-            "Pump limits, not the estimate, set the pace of tracking." if close else
-            "The estimate's error changes the tracking noticeably.")
+            "On a reference the pumps can follow, the estimate's error adds little to the tracking error." if close
+            else "The estimate's error changes the tracking noticeably.")
 
 
 def _gated(m):

@@ -15,11 +15,8 @@ from mpdlib.analysis import controlkpis as kp
 from mpdlib.report.metricsjson import read_metrics, write_metrics
 from mpdlib.studies.schema import Schema, param
 
-CONTROL_CHAPTERS = ("control-tracking-agr", "control-tracking-ors", "control-connection-ors")
+CONTROL_CHAPTERS = ("control-tracking-agr", "control-tracking-ors", "control-connection-ors", "control-connection-agr")
 """The control chapters of the book (``notebooks/studies.yml``)."""
-
-CLOSE_IAE_RATIO = (0.8, 1.5)
-"""Range of the IAE ratio estimated / measured BHP in which tracking counts as close to measured BHP."""
 
 
 @dataclass(frozen=True)
@@ -77,17 +74,45 @@ def kpi_table(docs):
     return ["chapter", "run"] + [h for _, h in cols], rows
 
 
+def approach_table(docs):
+    """Headers and rows comparing the thesis's PI, PI + feed-forward and the planned connection, per connection
+    chapter (:func:`mpdlib.analysis.controlkpis.approach_rows`)."""
+    rows = [[f"{{doc}}`{c}`"] + r for c, d in _of(docs, "connection").items() for r in kp.approach_rows(_runs(d))]
+    return ["chapter", "approach", "max dev, measured [bar]", "max dev, estimated gated [bar]",
+            "outside ±2.5 bar, measured [s]", "outside ±2.5 bar, estimated gated [s]"], rows
+
+
+def summary_lead(docs):
+    """The page's first paragraph: the planned connection and the followable tracking against their targets."""
+    parts = []
+    for c, d in _of(docs, "connection").items():
+        r = _runs(d)
+        if "planned_estimated_gated" in r:
+            band, v = d["parameters"]["conn_band_bar"], r["planned_estimated_gated"]["max_abs_dev_bar"]
+            th = r["measured"]["max_abs_dev_bar"]
+            parts.append(f"{d['parameters']['system'].upper()} connection: {th:.2f} bar with the thesis's PI on "
+                         f"measured BHP, {v:.2f} bar planned on gated estimated BHP "
+                         f"({'within' if v <= band else 'outside'} ±{band:g} bar)")
+    for c, d in _of(docs, "tracking").items():
+        e = _runs(d)["estimated"]
+        parts.append(f"{d['parameters']['system'].upper()} tracking on a followable reference, estimated BHP: "
+                     f"{100 * e['fraction_outside_2p5_bar']:.1f} % of the run outside ±2.5 bar")
+    return ("**On our own high-fidelity well:** " + "; ".join(parts) + ".") if parts else ""
+
+
 def claims(docs):
     """The thesis's control claims with our numbers: ``[[claim, our number, verdict], ...]``.
 
-    Per connection chapter: the deviation after the ramp-up (8.2) and the gated
-    run (8.2); per tracking chapter: estimated against measured BHP (8.1, 8.2) and
-    the pump saturation; then, beyond the thesis, each connection run against its
-    feed-forward twin.
+    Per ORS connection chapter (the thesis ran its connection in ORS only): the
+    deviation after the ramp-up (8.2) and the gated run (8.2); per tracking
+    chapter: estimated against measured BHP on the followable reference (8.1, 8.2)
+    and the pump saturation on the thesis's steps; then, beyond the thesis, the
+    followable tracking against its 15 % target, the planned connection against
+    its band, and each connection run against its feed-forward twin.
     """
     rows = []
     conn, track = _of(docs, "connection"), _of(docs, "tracking")
-    for d in conn.values():
+    for d in (d for d in conn.values() if d["parameters"]["system"] == "ors"):
         r, g = kp.ramp_up(_runs(d)), kp.gated(_runs(d))
         rows.append([f"more than {kp.THESIS_RAMP_UP_BAR:g} bar of deviation when the main pump ramps back up (8.2)",
                      f"{r['max_dev_bar']:.2f} bar on measured BHP", "confirmed" if r["above_thesis"] else "differs"])
@@ -95,17 +120,29 @@ def claims(docs):
                      f"max dev {g['gated_max_dev_bar']:.2f} vs {g['max_dev_bar']:.2f} bar; estimate max error "
                      f"{g['gated_est_max_bar']:.2f} vs {g['est_max_bar']:.2f} bar",
                      "confirmed" if g["smaller"] else "contradicted"])
-    lo, hi = CLOSE_IAE_RATIO
     for d in track.values():
         system = d["parameters"]["system"].upper()
         t, s = kp.tracking(_runs(d)), kp.saturation(_runs(d))
         rows.append([f"on estimated BHP tracking is slower but close to measured BHP ({system})",
-                     f"IAE ratio estimated / measured = {t['iae_ratio']:.2f}; outside ±5 bar "
-                     f"{t['outside_5_estimated_s']:.0f} vs {t['outside_5_measured_s']:.0f} s",
-                     "confirmed" if lo <= t["iae_ratio"] <= hi else "differs"])
+                     f"followable reference: max dev {t['max_dev_estimated']:.2f} vs {t['max_dev_measured']:.2f} bar, "
+                     f"IAE ratio estimated / measured {t['iae_ratio']:.2f}",
+                     "confirmed" if t["slower_but_close"] else "differs"])
         rows.append([f"the pumps saturate ({system} tracking)",
-                     f"{s['measured_s']:.0f} s at a limit (measured), {s['estimated_s']:.0f} s (estimated)",
+                     f"thesis's steps: {s['limit_s']:.0f} s of {s['duration_s']:.0f} s at a limit (measured BHP)",
                      "confirmed" if s["seen"] else "not seen"])
+        e = _runs(d)["estimated"]
+        rows.append([f"beyond the thesis: followable reference on estimated BHP outside ±2.5 bar at most "
+                     f"{100 * kp.TRACKING_OUTSIDE_MAX:.0f} % of the run ({system})",
+                     f"{100 * e['fraction_outside_2p5_bar']:.1f} % of {e['duration_s']:.0f} s",
+                     "met" if e["fraction_outside_2p5_bar"] <= kp.TRACKING_OUTSIDE_MAX else "missed"])
+    for d in conn.values():
+        r = _runs(d)
+        if "planned_estimated_gated" in r:
+            band = d["parameters"]["conn_band_bar"]
+            v = r["planned_estimated_gated"]["max_abs_dev_bar"]
+            rows.append([f"beyond the thesis: planned connection within ±{band:g} bar on gated estimated BHP "
+                         f"({d['parameters']['system'].upper()})", f"max dev {v:.2f} bar",
+                         "met" if v <= band else "missed"])
     for d in conn.values():
         labels = _labels(d)
         for c in kp.feedforward(_runs(d)):

@@ -276,6 +276,11 @@ class PIController:
         self.terms = PITerms(e=e, p=self.Kp * e, i=I, ff=ff, u_bias=b, u_unsat=u, u=u,
                              saturated=False, rate_limited=False)
 
+    def clear_integral(self):
+        """Set the integrator state to zero, keeping the last output (for the rate limit): the next
+        :meth:`step` with zero error returns the bias plus the feed-forward, clipped and rate limited."""
+        self._I = 0.0
+
     @property
     def integral(self):
         """Integrator state ``I_{k+1}`` that the next :meth:`step` will use."""

@@ -8,6 +8,17 @@ l/min, s).
 """
 
 import matplotlib.pyplot as plt
+import numpy as np
+
+
+FIGURE_KEYS = ("thesis_steps", "measured", "estimated", "estimated_gated", "planned_measured",
+               "planned_estimated_gated", "trip_estimated_gated")
+"""The runs the figures show, in this order (the feed-forward twins and the other variants are in the tables)."""
+
+
+def shown(runs):
+    """The runs of :data:`FIGURE_KEYS` that ``runs`` has, in that order."""
+    return {k: runs[k] for k in FIGURE_KEYS if k in runs}
 
 
 def _panels(runs, height):
@@ -24,6 +35,8 @@ def bhp_tracking(runs, labels):
         ax.fill_between(t["t_s"], t["ref_bar"] - 2.5, t["ref_bar"] + 2.5, color="0.82", label="±2.5 bar")
         ax.plot(t["t_s"], t["ref_bar"], "k--", lw=1, label="set point")
         ax.plot(t["t_s"], t["bhp_true_bar"], "k", lw=1.4, label="truth")
+        if "target_bar" in t and not np.allclose(t["target_bar"], t["ref_bar"]):
+            ax.plot(t["t_s"], t["target_bar"], color="tab:blue", ls=":", lw=1.2, label="plan (the PI's target)")
         if r.params["feedback"] == "estimated":
             ax.plot(t["t_s"], t["bhp_est_bar"], color="tab:red", lw=1, label="estimate (used)")
     return _finish(fig, axes, [labels[k] for k in runs], "BHP [bar]", ncol=5)

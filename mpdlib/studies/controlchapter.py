@@ -1,19 +1,23 @@
 """The chapter-8 pages (``notebooks/control.md``): their parameters, the plan of runs, and the files they write.
 
 A control chapter runs a few closed-loop studies (:func:`mpdlib.studies.control.run_control`)
-that differ in the BHP the controller acts on:
+that differ in the BHP the controller acts on and in the reference or plan:
 
-* tracking (thesis 8.1, 8.2): on measured BHP and on estimated BHP, each with its
-  own set-point step interval;
-* connection (thesis 8.2): on measured BHP, on estimated BHP, and on estimated BHP
-  with no mud-pulse BHP below ``bhp_min_flow_lpm`` (gated); with
+* tracking (thesis 8.1, 8.2): the thesis's staircase on measured BHP
+  (``thesis_steps``, kept to show why it saturates), and a reference the pumps
+  can follow (:class:`~mpdlib.control.reference.RampedReference`) on measured and
+  on estimated BHP, the same reference for both;
+* connection (thesis 8.2): the thesis's PI on measured BHP, on estimated BHP, and
+  on estimated BHP with no mud-pulse BHP below ``bhp_min_flow_lpm`` (gated); with
   ``feedforward_compare`` each of them again with the friction feed-forward; with
+  ``plan_compare`` the planned connection (:mod:`mpdlib.control.connection`) on
+  measured and on gated estimated BHP, and a main-pump trip; with
   ``physics_sensitivity`` the measured-BHP run again with other gel, smoothing and
   laminar-law settings of the well (:func:`sensitivity_plan`).
 
 :class:`ControlChapter` is the page's schema (its ``parameters`` cell is generated
-from it). Runs are keyed by stable identifiers (:data:`RUN_KEYS`: ``measured``,
-``estimated``, ``estimated_gated`` and the same with ``_ff``); the display labels
+from it). Runs are keyed by stable identifiers (:data:`RUN_KEYS`; every run that feeds
+back estimated BHP has ``estimated`` in its key); the display labels
 are a separate mapping (:func:`run_labels`), so renaming a table row never
 changes what the metrics file, the summary page or the claims ledger read.
 :func:`write_outputs` writes ``<chapter_id>.results.csv`` (one row per run and
@@ -35,10 +39,21 @@ from mpdlib.wells.variants import NO_DSV, PHYSICS_VARIANTS
 _TRACK, _CONN = {"scenario": ("tracking",)}, {"scenario": ("connection",)}
 
 BASE_KEYS = ("measured", "estimated", "estimated_gated")
-"""The runs without feed-forward: BHP measured, estimated, estimated with gated mud pulse."""
+"""The thesis's PI on a connection: BHP measured, estimated, estimated with gated mud pulse."""
 
-RUN_KEYS = BASE_KEYS + tuple(k + FF_SUFFIX for k in BASE_KEYS)
+PLAN_KEYS = ("planned_measured", "planned_estimated_gated", "planned_estimated_gated_pi_to_zero",
+             "trip_measured", "trip_estimated_gated")
+"""The planned connection on measured and on gated estimated BHP (feedback paused below the gate, and with the
+PI on the estimate down to zero flow), and the main-pump trip."""
+
+TRACK_KEYS = ("thesis_steps", "measured", "estimated")
+"""Tracking: the thesis's staircase (measured BHP), and the followable reference on measured and estimated BHP."""
+
+RUN_KEYS = tuple(dict.fromkeys(TRACK_KEYS + BASE_KEYS + tuple(k + FF_SUFFIX for k in BASE_KEYS) + PLAN_KEYS))
 """Every run identifier a control chapter may write, in page order."""
+
+GEL_PAUSE_LPM = 1.0
+"""The planned runs pause the feedback while the main pump stands (below this flow, l/min): the gel holds BHP."""
 
 
 def _as_in_control(name):
@@ -61,16 +76,27 @@ class ControlChapter(Schema):
     well: str = _as_in_control("well")
     well_overrides: dict = _as_in_control("well_overrides")
     scenario: str = _as_in_control("scenario")
-    step_every_measured_s: float = param(1000.0, "set-point step interval of the run on measured BHP", "s",
-                                         lo=0.0, lo_open=True, used_if=_TRACK)
-    step_every_estimated_s: float = param(1000.0, "set-point step interval of the run on estimated BHP", "s",
-                                          lo=0.0, lo_open=True, used_if=_TRACK)
+    step_every_s: float = param(1000.0, "set-point step interval of the thesis's staircase (run thesis_steps)", "s",
+                                lo=0.0, lo_open=True, used_if=_TRACK)
+    followable_low_bar: float = param(None, "followable reference: lowest set point (None: the thesis's)", "bar",
+                                      lo=1.0, kind="float", used_if=_TRACK)
+    followable_end_bar: float = param(None, "followable reference: last set point (None: the thesis's)", "bar",
+                                      lo=1.0, kind="float", used_if=_TRACK)
+    ref_rate_fraction: float = param(0.6, "followable reference: ramp rate as a fraction of the slew rate", lo=0.0,
+                                     hi=1.0, lo_open=True, used_if=_TRACK)
+    ref_dwell_s: float = param(300.0, "followable reference: hold at each set point", "s", lo=0.0, used_if=_TRACK)
     q_in_lpm: float = _as_in_control("q_in_lpm")
     mud_rho_ref_kgm3: float = _as_in_control("mud_rho_ref_kgm3")
     bhp_min_flow_lpm: float = param(400.0, "gated connection run: no mud-pulse BHP below this main-pump flow",
                                     "l/min", lo=0.0, lo_open=True, used_if=_CONN)
     feedforward_compare: bool = param(False, "also run the connection with the friction feed-forward",
                                       used_if=_CONN)
+    plan_compare: bool = param(False, "also run the planned connection (measured and gated estimated BHP) and a "
+                               "main-pump trip", used_if=_CONN)
+    conn_band_bar: float = param(2.5, "the band the planned connection must keep |BHP - ref| within", "bar",
+                                 lo=0.0, lo_open=True, hi=50.0, used_if={"plan_compare": (True,)})
+    band_sweep_bar: list = param([1.0, 2.5, 5.0], "bands of the connection-time sweep (planned, gated estimated BHP)",
+                                 "bar", lo=0.0, lo_open=True, kind="floats", used_if={"plan_compare": (True,)})
     physics_sensitivity: bool = param(False, "also rerun the measured-BHP connection with other gel, smoothing and "
                                       "laminar-law settings of the well, and without the drill-string valve",
                                       used_if=_CONN)
@@ -104,13 +130,27 @@ def plan(cfg):
                 mud_rho_ref_kgm3=cfg.mud_rho_ref_kgm3, tau_c_s=cfg.tau_c_s, t_end_s=cfg.t_end_s, seed=cfg.seed,
                 wellsim_cells=cfg.wellsim_cells)
     if cfg.scenario == "tracking":
-        runs = {"measured": dict(feedback="measured", step_every_s=cfg.step_every_measured_s),
-                "estimated": dict(feedback="estimated", step_every_s=cfg.step_every_estimated_s)}
+        follow = dict(reference="followable", ref_rate_fraction=cfg.ref_rate_fraction, ref_dwell_s=cfg.ref_dwell_s)
+        if cfg.followable_low_bar is not None:
+            follow["ref_low_bar"] = cfg.followable_low_bar
+        if cfg.followable_end_bar is not None:
+            follow["ref_end_bar"] = cfg.followable_end_bar
+        runs = {"thesis_steps": dict(feedback="measured", step_every_s=cfg.step_every_s),
+                "measured": dict(feedback="measured", **follow), "estimated": dict(feedback="estimated", **follow)}
     else:
+        gated = dict(feedback="estimated", bhp_min_flow_lpm=cfg.bhp_min_flow_lpm)
         runs = {"measured": dict(feedback="measured"), "estimated": dict(feedback="estimated"),
-                "estimated_gated": dict(feedback="estimated", bhp_min_flow_lpm=cfg.bhp_min_flow_lpm)}
+                "estimated_gated": gated}
         if cfg.feedforward_compare:
             runs.update({k + FF_SUFFIX: {**v, "feedforward": True} for k, v in list(runs.items())})
+        if cfg.plan_compare:
+            planned = dict(conn_plan=True, conn_band_bar=cfg.conn_band_bar)
+            runs.update({
+                "planned_measured": dict(feedback="measured", pause_below_lpm=GEL_PAUSE_LPM, **planned),
+                "planned_estimated_gated": dict(gated, pause_below_lpm=cfg.bhp_min_flow_lpm, **planned),
+                "planned_estimated_gated_pi_to_zero": dict(gated, pause_below_lpm=GEL_PAUSE_LPM, **planned),
+                "trip_measured": dict(feedback="measured", scenario="trip", pause_below_lpm=GEL_PAUSE_LPM),
+                "trip_estimated_gated": dict(gated, scenario="trip", pause_below_lpm=cfg.bhp_min_flow_lpm)})
     return {k: {**base, **v} for k, v in runs.items()}
 
 
@@ -123,7 +163,9 @@ def sensitivity_plan(cfg):
     variant's well-file fields on top of the chapter's ``well_overrides`` (empty unless ``physics_sensitivity``)."""
     if cfg.scenario != "connection" or not cfg.physics_sensitivity:
         return {}
-    base = plan(cfg)["measured"]
+    # the controller reads measured BHP, so the estimator is only logged: the thesis's filter, which a changed
+    # well does not send to a fresh identification of the tuning (mpdlib.studies.tuning)
+    base = {**plan(cfg)["measured"], "tuning": "thesis"}
     return {k: (label, {**base, "well_overrides": {**(cfg.well_overrides or {}), **over}})
             for k, label, over in SENSITIVITY}
 
@@ -162,10 +204,76 @@ SENSITIVITY_HEADERS = ["variant (measured BHP)", "largest deviation [bar]", "fro
                        "IAE [bar·s]"]
 
 
+def band_sweep(cfg, runs=None, runner=None):
+    """The planned connection on gated estimated BHP at each band of ``band_sweep_bar``, flown in closed loop.
+
+    ``runs`` (:func:`run_plan`'s) supplies the chapter's own band (its ``planned_estimated_gated`` run), which is
+    not run again.
+
+    Returns
+    -------
+    list of dict
+        Per band: ``band_bar``, and either ``duration_min``, ``lead_s``, ``ramp_s`` (the plan) and
+        ``max_abs_dev_bar`` (the flown run), or ``infeasible`` (the planner's message).
+    """
+    if cfg.scenario != "connection" or not cfg.plan_compare:
+        return []
+    if runner is None:
+        from mpdlib.studies.control import run_control as runner
+    base = plan(cfg)["planned_estimated_gated"]
+    rows = []
+    for band in cfg.band_sweep_bar:
+        try:
+            if runs is not None and float(band) == cfg.conn_band_bar:
+                r = runs["planned_estimated_gated"]
+            else:
+                r = runner(**{**base, "conn_band_bar": float(band)})
+        except ValueError as exc:
+            if "no connection keeps" not in str(exc):
+                raise
+            rows.append({"band_bar": float(band), "infeasible": str(exc)})
+            continue
+        p, m = r.params, r.metrics
+        rows.append({"band_bar": float(band), "duration_min": p["plan_duration_s"] / 60.0, "lead_s": p["plan_lead_s"],
+                     "ramp_s": p["plan_ramp_s"], "max_abs_dev_bar": m["max_abs_dev_bar"],
+                     "within": m["max_abs_dev_bar"] <= float(band)})
+    return rows
+
+
+def trip_bound(cfg):
+    """What the physics allows in a trip: the least ``max |BHP - ref|`` of any pump plan with no warning (bar).
+
+    The planner's model (:func:`mpdlib.control.connection.smallest_band`) with the main pump stopping within one
+    plan step, no lead, held ``conn_hold_s`` and restarted over ``conn_ramp_s``. None unless the chapter has
+    ``plan_compare``.
+    """
+    if cfg.scenario != "connection" or not cfg.plan_compare:
+        return None
+    from mpdlib import units
+    from mpdlib.control.connection import smallest_band
+    from mpdlib.studies.control import ControlConfig, connection_problem, gain_of
+    c = ControlConfig.from_params(**plan(cfg)["trip_measured"])
+    problem = connection_problem(c, gain_of(c), band_bar=1.0)
+    band, _ = smallest_band(problem, 0.0, problem.dt, ramp_up=c.conn_ramp_s)
+    return units.pa_to_bar(band)
+
+
 def run_labels(cfg):
     """``{run key: display label}`` of the runs of :func:`plan` (e.g. ``"estimated BHP + feed-forward"``)."""
-    names = {"measured": "measured BHP", "estimated": "estimated BHP",
-             "estimated_gated": f"estimated BHP, none below {cfg.bhp_min_flow_lpm:g} l/min"}
+    gate = f"none below {cfg.bhp_min_flow_lpm:g} l/min"
+    if cfg.scenario == "tracking":
+        names = {"thesis_steps": f"thesis's steps every {cfg.step_every_s:g} s, measured BHP",
+                 "measured": "followable reference, measured BHP", "estimated": "followable reference, estimated BHP"}
+    else:
+        names = {"measured": "thesis's PI, measured BHP", "estimated": "thesis's PI, estimated BHP",
+                 "estimated_gated": f"thesis's PI, estimated BHP ({gate})",
+                 "planned_measured": f"planned ±{cfg.conn_band_bar:g} bar, measured BHP",
+                 "planned_estimated_gated": f"planned ±{cfg.conn_band_bar:g} bar, estimated BHP ({gate}; "
+                                            f"open loop below it)",
+                 "planned_estimated_gated_pi_to_zero": f"planned ±{cfg.conn_band_bar:g} bar, estimated BHP ({gate}; "
+                                                       f"PI down to zero flow)",
+                 "trip_measured": "main-pump trip, measured BHP",
+                 "trip_estimated_gated": f"main-pump trip, estimated BHP ({gate})"}
     return {k: (names[k[:-len(FF_SUFFIX)]] + " + feed-forward" if k.endswith(FF_SUFFIX) else names[k])
             for k in plan(cfg)}
 

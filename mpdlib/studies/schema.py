@@ -212,6 +212,14 @@ class Schema:
         """The parameters as a plain dict (lists copied)."""
         return {f.name: (list(v) if isinstance(v := getattr(self, f.name), list) else v) for f in fields(self)}
 
+    def used(self):
+        """The parameters this set-up uses: :meth:`asdict` without those whose ``used_if`` does not hold."""
+        d = self.asdict()
+        for f in fields(self):
+            if any(getattr(self, o) not in allowed for o, allowed in (f.metadata.get("used_if") or {}).items()):
+                d.pop(f.name)
+        return d
+
     def replace(self, **kw):
         """A copy with some parameters replaced (validated again; unknown names refused)."""
         reject_unknown(f"{self.kind_name()} parameter", kw, [f.name for f in fields(self)])

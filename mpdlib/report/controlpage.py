@@ -1,0 +1,87 @@
+"""Text and tables of the control chapters (``notebooks/control.md``) that are more than a line.
+
+Each function takes the chapter's schema (:class:`~mpdlib.studies.controlchapter.ControlChapter`), its runs
+(``{run key: ControlResult}``) and numbers the notebook already has, and returns Markdown.
+"""
+
+import math
+
+from mpdlib import units
+from mpdlib.analysis.controlmargins import BENCHMARK, margins_table
+from mpdlib.report.tables import markdown_table
+
+
+def what_we_ran(cfg, runs, gain):
+    """The "What we ran" section: plant, controller, tuning, feedback; the followable reference or the plan."""
+    p0 = runs["measured"].params
+    split = ("the extraction pump q_out" if cfg.system == "agr" else
+             "the net extraction n = q_out − q_f, split so that one pump runs at a time: q_out = n for n ≥ 0, "
+             "q_f = −n for n < 0 (`mpdlib.control.allocation`)")
+    text = (
+        f"The plant is the high-fidelity well ({{doc}}`well-model`, {cfg.wellsim_cells} volumes)"
+        + (f" with the mud's pit density set to {cfg.mud_rho_ref_kgm3:g} kg/m³: with the calibrated AGR mud even a "
+           f"full riser gives less BHP than the thesis's first set point of 1680 bar at 1000 l/min"
+           if cfg.mud_rho_ref_kgm3 is not None else "")
+        + f". The PI controller (`mpdlib.control.pi`, sample time {p0['Ts_s']:g} s, anti-windup by "
+        f"{p0['anti_windup']}) manipulates {split}. It is tuned by the SIMC rule for the integrating level "
+        f"dynamics, dBHP/dt = −G · (n − q_in), with the level gain G = (dp/dh)/A = {units.pa_to_bar(gain):.3f} bar "
+        f"per m³ of mud in the riser and τ_c = {cfg.tau_c_s:g} s. Every pump runs from 0 to {p0['q_max_lpm']:g} "
+        f"l/min and changes by at most {p0['pump_rate_lpm_per_s'] * 60:g} l/min per minute. On measured BHP the "
+        f"controller sees BHP every second with σ = {p0['sigma_bhp_bar']:g} bar; on estimated BHP it sees the "
+        f"EKF's BHP ({p0['tuning']} tuning, `mpdlib.studies.tuning`), which gets p_out every second and BHP every "
+        f"{p0['bhp_interval_s']:g} s, {p0['bhp_delay_s']:g} s late, fused by rollback. Each run starts at the riser "
+        f"level that gives the first set point, after {p0['warmup_s']:g} s of open-loop circulation for the "
+        f"estimator.")
+    if cfg.scenario == "tracking":
+        text += (f"\n\nThe followable reference visits the set points of the staircase in the same order, each "
+                 f"reached by a ramp at {cfg.ref_rate_fraction:g} of the slew rate in its direction and then held "
+                 f"{cfg.ref_dwell_s:g} s; the reference's known rate is fed forward, n = q_in − (dr/dt)/G. The "
+                 f"thesis's staircase run keeps its steps every {cfg.step_every_s:g} s.")
+    elif cfg.plan_compare:
+        pp = runs["planned_estimated_gated"].params
+        text += (f"\n\nThe planned connection (`mpdlib.control.connection`) is a linear programme solved by HiGHS "
+                 f"(in scipy): on the design model's level dynamics and the well's friction curve, the extraction "
+                 f"{'and fill pumps' if cfg.system == 'ors' else 'pump'} keep |BHP − ref| within "
+                 f"{100 * pp['plan_margin']:.0f} % of the ±{cfg.conn_band_bar:g} bar band (the rest is left to the "
+                 f"feedback), within the pump limits and rate limits. The fastest main-pump ramp for which such a "
+                 f"plan exists is found by a scan of the ramp time and a bisection of the lead (the time the other "
+                 f"pumps pre-charge the riser before the main pump moves). Here: lead {pp['plan_lead_s']:g} s, ramps "
+                 f"of {pp['plan_ramp_s']:g} s, a connection of {pp['plan_duration_s'] / 60:.1f} min with the "
+                 f"{pp['conn_hold_s']:g} s hold. The plan's pump flows are fed forward and the PI acts around the "
+                 f"plan's BHP. While the main pump stands the feedback pauses (the gelled mud holds BHP, so feedback "
+                 f"would only hide level); on estimated BHP it pauses below the mud-pulse cutoff of "
+                 f"{cfg.bhp_min_flow_lpm:g} l/min. The trip stops the main pump with no ramp and no warning; the PI "
+                 f"handles it, with the same pauses, and the main pump restarts after {pp['conn_hold_s']:g} s with a "
+                 f"{pp['conn_ramp_s']:g} s ramp.")
+    return text
+
+
+def sweep_section(sweep, runs):
+    """The price of a tight band: connection time and the flown deviation at each band of the sweep."""
+    pp = runs["planned_estimated_gated"].params
+    rows = [[f"±{r['band_bar']:g}", "no plan", "—", "—", "—", "—"] if "infeasible" in r else
+            [f"±{r['band_bar']:g}", f"{r['duration_min']:.1f}", f"{r['lead_s']:g}", f"{r['ramp_s']:g}",
+             f"{r['max_abs_dev_bar']:.2f}", "yes" if r["within"] else "**no**"] for r in sweep]
+    return ("## The price of a tight band\n\nThe planned connection at each band (planned within "
+            f"{100 * pp['plan_margin']:.0f} % of it), flown on gated estimated BHP against the high-fidelity well. "
+            f"The connection time runs from the first pump move to the main pump back at full flow and includes "
+            f"the {pp['conn_hold_s']:g} s hold.\n\n"
+            + markdown_table(["band", "connection [min]", "lead [s]", "ramp [s]", "max |BHP − ref| [bar]",
+                              "within the band"], rows))
+
+
+def margins_section(margins, tau_c_s):
+    """The stability-margins paragraph and table (:func:`mpdlib.analysis.controlmargins.loop_margins` rows)."""
+    direct = [m for m in margins if m["delay_s"] == 0.0]
+    gm, pm = min(m["gm_db"] for m in direct), min(m["pm_deg"] for m in direct)
+    period = 2 * math.pi / direct[0]["w_gc_rad_s"] / 60.0
+    return ("Gain and phase margins of the sampled PI loop on the compressible design model, linearised at three "
+            "operating points (`mpdlib.analysis.controlmargins`). The well's pumps are rate limited with no lag, so "
+            "the small-signal pump is a unit gain. With no delay the loop reads measured BHP or the estimator's BHP "
+            "(p_out every second); the 30 s rows feed back raw mud-pulse BHP, which no run does, for contrast. The "
+            "level loop is an integrator whose gain depends on the density contrast alone, so the operating point "
+            f"hardly moves the margins. The gain margin, at least {gm:.0f} dB, is far above the benchmark "
+            f"baseline's {BENCHMARK['gm_db']:g} dB because τ_c = {tau_c_s:g} s puts the crossover at a period of "
+            f"about {period:.0f} min, slow against every delay in the loop; the phase margin, at least {pm:.0f}°, "
+            f"is set by the SIMC rule (the baseline's: {BENCHMARK['pm_deg']:g}°).\n\n"
+            + markdown_table(*margins_table(margins)))
