@@ -185,7 +185,7 @@ chapters:
       slow dynamics and pumps that hit their saturation point, and tracking on estimated BHP that is slower
       but close to tracking on measured BHP.
     notebook: control.md
-    parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0, followable_low_bar: 1665.0,
+    parameters: {system: agr, scenario: tracking, mud_rho_ref_kgm3: 1840.0, followable_low_bar: 1670.0,
                  followable_end_bar: 1675.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-tracking-ors:
@@ -194,10 +194,11 @@ chapters:
       Section 8.2 (figures 8.4, 8.5): the ORS system, extraction and fill pump manipulated, the same set-point
       staircase with steps every 500 s on measured BHP and every 800 s on estimated BHP.
     notebook: control.md
-    parameters: {system: ors, scenario: tracking, step_every_s: 500.0}
+    parameters: {system: ors, scenario: tracking, step_every_s: 500.0, followable_low_bar: 1655.0,
+                 followable_end_bar: 1665.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-connection-ors:
-    title: "ORS pipe connection under PI control, with and without friction feed-forward (thesis 8.2)"
+    title: "ORS pipe connection: the thesis's PI, friction feed-forward, a planned connection within ±2.5 bar, and a main-pump trip (thesis 8.2)"
     thesis: >-
       Section 8.2 (figures 8.6–8.8): a pipe connection. q_in ramps from 500 l/min to zero, stays there about
       1000 s and ramps back; the set point is 1660 bar. The thesis reports quite large deviations from the set
@@ -206,7 +207,7 @@ chapters:
       off, yet the true deviation is smaller.
     notebook: control.md
     parameters: {system: ors, scenario: connection, feedforward_compare: true, physics_sensitivity: true,
-                 plan_compare: true}
+                 plan_compare: true, robustness: true}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-connection-agr:
     title: "AGR pipe connection: the thesis's PI, a planned connection within ±2.5 bar, and a main-pump trip"
@@ -216,7 +217,7 @@ chapters:
       and the extraction pump as the only handle. With q_in at zero the AGR level can only fall, so the riser
       must be charged before the main pump stops.
     notebook: control.md
-    parameters: {system: agr, scenario: connection, mud_rho_ref_kgm3: 1840.0, plan_compare: true}
+    parameters: {system: agr, scenario: connection, mud_rho_ref_kgm3: 1840.0, plan_compare: true, robustness: true}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   control-summary:
     title: "Control summary: KPIs of every closed-loop run and the thesis's claims"

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mpdlib import units
-from mpdlib.control.connection import (ConnectionProblem, band_sweep, main_pump_schedule, plan_fastest,
+from mpdlib.control.connection import (ConnectionProblem, fastest_by_band, main_pump_schedule, plan_fastest,
                                        smallest_band, solve)
 from mpdlib.control.slew import level_gain
 
@@ -85,7 +85,7 @@ def test_the_trip_bound_is_the_lost_friction_in_agr():
 
 def test_the_band_sweep_prices_a_tight_band_and_reports_an_impossible_one():
     p = problem("agr", dF_bar=2.4)
-    sweep = band_sweep(p, [0.5 * BAR, 1.5 * BAR, 3.0 * BAR], ramp_max=600.0)
+    sweep = fastest_by_band(p, [0.5 * BAR, 1.5 * BAR, 3.0 * BAR], ramp_max=600.0)
     assert isinstance(sweep[0.5 * BAR], str) and "no connection keeps" in sweep[0.5 * BAR]
     assert sweep[1.5 * BAR].duration > sweep[3.0 * BAR].duration
 

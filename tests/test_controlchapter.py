@@ -78,7 +78,7 @@ def test_the_chapter_keeps_its_parameters_names_and_defaults():
         system="agr", well="thesis", well_overrides={}, scenario="tracking", step_every_s=1000.0,
         followable_low_bar=None, followable_end_bar=None, ref_rate_fraction=0.6, ref_dwell_s=300.0,
         q_in_lpm=1000.0, mud_rho_ref_kgm3=None, bhp_min_flow_lpm=400.0, feedforward_compare=False,
-        plan_compare=False, conn_band_bar=2.5, band_sweep_bar=[1.0, 2.5, 5.0],
+        plan_compare=False, conn_band_bar=2.5, band_sweep_bar=[1.0, 2.5, 5.0], robustness=False,
         physics_sensitivity=False, tau_c_s=300.0, t_end_s=None, seed=1, wellsim_cells=100)
 
 
@@ -377,3 +377,18 @@ def test_the_figures_draw_one_titled_panel_per_run():
     fig = controlplots.controller_terms(runs["estimated"])
     assert [len(ax.get_lines()) for ax in fig.axes] == [3, 1]
     plt.close("all")
+
+
+def test_the_robustness_variants_change_one_thing_each_of_the_planned_estimated_run():
+    from mpdlib.studies.controlchapter import ROBUSTNESS, robustness_plan, run_robustness
+    assert robustness_plan(ControlChapter.from_params(system="ors", scenario="connection", plan_compare=True)) == {}
+    cfg = ControlChapter.from_params(system="ors", scenario="connection", plan_compare=True, robustness=True,
+                                     wellsim_cells=50)
+    rp, base = robustness_plan(cfg), plan(cfg)["planned_estimated_gated"]
+    assert list(rp) == [label for label, _ in ROBUSTNESS]
+    for kw in rp.values():
+        assert len({k for k in kw if kw[k] != base.get(k)}) == 1
+    assert rp["twice the grid (wellsim_cells x 2)"]["wellsim_cells"] == 100
+    fake = lambda **kw: type("R", (), {"metrics": {"max_abs_dev_bar": kw.get("plan_margin", 0.6) * 4}})()
+    rows = run_robustness(cfg, {"planned_estimated_gated": fake()}, fake)
+    assert rows[0]["variant"] == "the chapter's run" and [r["within"] for r in rows] == [True, True, True, False, True]

@@ -81,3 +81,28 @@ def test_a_schema_lists_only_the_parameters_its_set_up_uses():
                                                          plan_compare=True).used()
     track = ControlChapter.from_params(system="ors").used()
     assert "q_in_lpm" in track and "bhp_min_flow_lpm" not in track
+
+
+def test_the_pressure_control_pauses_its_feedback_below_the_given_main_pump_flow():
+    from mpdlib.control.regulator import PressureControl
+    from mpdlib.studies.profiles import FlowProfile
+
+    class Filt:      # an estimate 5 bar below the set point: a large error the PI would act on
+        def predict_bhp(self, q_in):
+            return 1.0e7 - 5e5
+
+    prof = FlowProfile([(0, 500, 0, 0), (10, 500, 0, 0), (11, 0, 0, 0), (100, 0, 0, 0)], 2000 * LPM, "ors")
+    pi = PIController(Kp=-2.6e-7, Ti=1200.0, Ts=1.0, u_min=-2000 * LPM, u_max=2000 * LPM,
+                      rate_max=1000 / 60 * LPM, u0=500 * LPM)
+    ctl = PressureControl(pi, lambda t: 1.0e7, prof, "ors", "estimated", 2e4, np.random.default_rng(0), 1.0,
+                          feedforward=lambda t: 100 * LPM, pause_below=1 * LPM)
+    out = {"q_in": 500 * LPM, "bhp": 1.0e7}
+    for k in range(30):
+        q_in, q_out, q_fill = ctl.command(k, out, Filt())
+    rows = ctl.log
+    assert [r["paused"] for r in rows[:11]] == [0.0] * 11 and all(r["paused"] == 1.0 for r in rows[12:])
+    assert rows[5]["u_p_lpm"] != 0.0                        # at flow the error acts
+    last = rows[-1]
+    # paused: no proportional or integral action; the net extraction is the bias (0) plus the feed-forward
+    assert last["u_p_lpm"] == 0.0 and last["u_i_lpm"] == 0.0
+    assert last["q_out_cmd_lpm"] == pytest.approx(100.0) and last["q_fill_cmd_lpm"] == 0.0

@@ -356,7 +356,7 @@ def smallest_band(problem, lead, ramp, ramp_up=None, hi=None, tol=None):
     return hi, plan
 
 
-def band_sweep(problem, bands, **kw):
+def fastest_by_band(problem, bands, **kw):
     """``{band (Pa): ConnectionPlan or the ValueError's message}`` of :func:`plan_fastest` for each band."""
     out = {}
     for b in bands:

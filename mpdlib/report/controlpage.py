@@ -33,10 +33,14 @@ def what_we_ran(cfg, runs, gain):
         f"level that gives the first set point, after {p0['warmup_s']:g} s of open-loop circulation for the "
         f"estimator.")
     if cfg.scenario == "tracking":
-        text += (f"\n\nThe followable reference visits the set points of the staircase in the same order, each "
-                 f"reached by a ramp at {cfg.ref_rate_fraction:g} of the slew rate in its direction and then held "
-                 f"{cfg.ref_dwell_s:g} s; the reference's known rate is fed forward, n = q_in − (dr/dt)/G. The "
-                 f"thesis's staircase run keeps its steps every {cfg.step_every_s:g} s.")
+        pf, pt = p0, runs["thesis_steps"].params
+        text += (f"\n\nThe thesis's staircase (run on measured BHP) goes from {pt['ref_start_bar']:g} down to "
+                 f"{pt['ref_low_bar']:g} and up to {pt['ref_end_bar']:g} bar in {pt['ref_step_bar']:g} bar steps every "
+                 f"{pt['step_every_s']:g} s. The followable reference takes the same steps from "
+                 f"{pf['ref_start_bar']:g} down to {pf['ref_low_bar']:g} and up to {pf['ref_end_bar']:g} bar (fewer of "
+                 f"them, so that the run stays short), each reached by a ramp at {cfg.ref_rate_fraction:g} of the slew "
+                 f"rate in its direction and then held {cfg.ref_dwell_s:g} s; the reference's known rate is fed "
+                 f"forward, n = q_in − (dr/dt)/G. Measured and estimated BHP follow the same reference.")
     elif cfg.plan_compare:
         pp = runs["planned_estimated_gated"].params
         text += (f"\n\nThe planned connection (`mpdlib.control.connection`) is a linear programme solved by HiGHS "
@@ -85,3 +89,17 @@ def margins_section(margins, tau_c_s):
             f"about {period:.0f} min, slow against every delay in the loop; the phase margin, at least {pm:.0f}°, "
             f"is set by the SIMC rule (the baseline's: {BENCHMARK['pm_deg']:g}°).\n\n"
             + markdown_table(*margins_table(margins)))
+
+
+def robustness_section(rows, band_bar):
+    """Does the planned connection's verdict hang on the seed, the plan margin or the grid? (empty without rows)"""
+    if not rows:
+        return ""
+    n = sum(r["within"] for r in rows)
+    worst = max(r["max_abs_dev_bar"] for r in rows)
+    return (f"\n\n**Does the verdict hang on a knob?** The planned connection on gated estimated BHP again with "
+            f"other sensor-noise seeds, with no margin left to the feedback, and on a grid twice as fine: within "
+            f"±{band_bar:g} bar in {n} of {len(rows)} runs, at worst {worst:.2f} bar.\n\n"
+            + markdown_table(["variant", "max |BHP − ref| [bar]", f"within ±{band_bar:g} bar"],
+                             [[r["variant"], f"{r['max_abs_dev_bar']:.2f}", "yes" if r["within"] else "**no**"]
+                              for r in rows]))

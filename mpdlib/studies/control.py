@@ -181,7 +181,12 @@ def default_t_end(cfg, plan=None):
 
 
 def gain_of(cfg):
-    """The level gain ``(dp/dh)/A`` of the study's well and mud at the start, Pa/m^3 (:mod:`mpdlib.control.slew`)."""
+    """The level gain ``(dp/dh)/A`` of the study's well and mud, Pa/m^3 (:mod:`mpdlib.control.slew`).
+
+    ``rho_a`` is the high-fidelity well's mean annulus density in steady circulation at the study's first
+    main-pump flow, with the riser half full (it hardly depends on the level). The PI's tuning, the
+    feed-forwards, the slew rates and the connection plan all use this one number.
+    """
     return _gain(_plant(cfg), cfg)
 
 

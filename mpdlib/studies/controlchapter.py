@@ -97,6 +97,8 @@ class ControlChapter(Schema):
                                  lo=0.0, lo_open=True, hi=50.0, used_if={"plan_compare": (True,)})
     band_sweep_bar: list = param([1.0, 2.5, 5.0], "bands of the connection-time sweep (planned, gated estimated BHP)",
                                  "bar", lo=0.0, lo_open=True, kind="floats", used_if={"plan_compare": (True,)})
+    robustness: bool = param(False, "also fly the planned connection on gated estimated BHP with other seeds, no "
+                             "plan margin and a finer grid (robustness_plan)", used_if={"plan_compare": (True,)})
     physics_sensitivity: bool = param(False, "also rerun the measured-BHP connection with other gel, smoothing and "
                                       "laminar-law settings of the well, and without the drill-string valve",
                                       used_if=_CONN)
@@ -238,6 +240,36 @@ def band_sweep(cfg, runs=None, runner=None):
                      "ramp_s": p["plan_ramp_s"], "max_abs_dev_bar": m["max_abs_dev_bar"],
                      "within": m["max_abs_dev_bar"] <= float(band)})
     return rows
+
+
+ROBUSTNESS = (("seed 2", {"seed": 2}), ("seed 3", {"seed": 3}),
+              ("no plan margin (plan_margin = 1)", {"plan_margin": 1.0}),
+              ("twice the grid (wellsim_cells x 2)", None))
+"""The robustness variants of the planned connection on gated estimated BHP: label, changed parameters (None:
+the doubled grid, which depends on the chapter's)."""
+
+
+def robustness_plan(cfg):
+    """``{label: keyword arguments of run_control}``: the planned gated estimated-BHP run with each
+    :data:`ROBUSTNESS` change (empty unless ``robustness``)."""
+    if cfg.scenario != "connection" or not cfg.plan_compare or not cfg.robustness:
+        return {}
+    base = plan(cfg)["planned_estimated_gated"]
+    return {label: {**base, **(over if over is not None else {"wellsim_cells": 2 * cfg.wellsim_cells})}
+            for label, over in ROBUSTNESS}
+
+
+def run_robustness(cfg, runs, runner=None):
+    """Run :func:`robustness_plan`: ``[{variant, max_abs_dev_bar, within}, ...]``, the chapter's own run first."""
+    if runner is None:
+        from mpdlib.studies.control import run_control as runner
+    plans = robustness_plan(cfg)
+    if not plans:
+        return []
+    rows = [("the chapter's run", runs["planned_estimated_gated"])]
+    rows += [(label, runner(**kw)) for label, kw in plans.items()]
+    return [{"variant": label, "max_abs_dev_bar": r.metrics["max_abs_dev_bar"],
+             "within": r.metrics["max_abs_dev_bar"] <= cfg.conn_band_bar} for label, r in rows]
 
 
 def trip_bound(cfg):
