@@ -308,7 +308,7 @@ def test_the_summary_reads_every_chapter_and_orders_its_claims(tmp_path):
     headers, rows = cs.kpi_table(docs)
     assert headers[:5] == ["chapter", "run", "duration [s]", "RMSE [bar]", "max dev [bar]"]
     assert len(rows) == 3 + 3 + 11 + 8
-    assert rows[0][:2] == ["{doc}`control-tracking-agr`", "thesis's steps every 1000 s, measured BHP"]
+    assert rows[0][:2] == ["{doc}`AGR tracking <control-tracking-agr>`", "thesis's steps every 1000 s, measured BHP"]
     claims = cs.claims(docs)
     texts = [c[0] for c in claims]
     assert texts[0].startswith("more than 10 bar") and texts[1].startswith("with BHP missing")   # ORS only

@@ -62,6 +62,12 @@ def _labels(doc):
     return {k: labels.get(k, k) for k in _runs(doc)}
 
 
+def _link(chapter, doc):
+    """A short link to a chapter: its system and scenario (``ORS connection``), not its full title."""
+    p = doc["parameters"]
+    return f"{{doc}}`{p['system'].upper()} {p['scenario']} <{chapter}>`"
+
+
 def _of(docs, scenario):
     return {c: d for c, d in docs.items() if d["parameters"]["scenario"] == scenario}
 
@@ -69,7 +75,7 @@ def _of(docs, scenario):
 def kpi_table(docs):
     """Headers and rows of the summary's KPI table: one row per chapter and run (a KPI a run lacks is None)."""
     cols = kp.kpi_columns("tracking", summary=True)
-    rows = [[f"{{doc}}`{c}`", _labels(d)[k]] + [m.get(key) for key, _ in cols]
+    rows = [[_link(c, d), _labels(d)[k]] + [m.get(key) for key, _ in cols]
             for c, d in docs.items() for k, m in _runs(d).items()]
     return ["chapter", "run"] + [h for _, h in cols], rows
 
@@ -77,7 +83,7 @@ def kpi_table(docs):
 def approach_table(docs):
     """Headers and rows comparing the thesis's PI, PI + feed-forward and the planned connection, per connection
     chapter (:func:`mpdlib.analysis.controlkpis.approach_rows`)."""
-    rows = [[f"{{doc}}`{c}`"] + r for c, d in _of(docs, "connection").items() for r in kp.approach_rows(_runs(d))]
+    rows = [[_link(c, d)] + r for c, d in _of(docs, "connection").items() for r in kp.approach_rows(_runs(d))]
     return ["chapter", "approach", "max dev, measured [bar]", "max dev, estimated gated [bar]",
             "outside ±2.5 bar, measured [s]", "outside ±2.5 bar, estimated gated [s]"], rows
 
