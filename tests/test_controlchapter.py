@@ -391,4 +391,5 @@ def test_the_robustness_variants_change_one_thing_each_of_the_planned_estimated_
     assert rp["twice the grid (wellsim_cells x 2)"]["wellsim_cells"] == 100
     fake = lambda **kw: type("R", (), {"metrics": {"max_abs_dev_bar": kw.get("plan_margin", 0.6) * 4}})()
     rows = run_robustness(cfg, {"planned_estimated_gated": fake()}, fake)
-    assert rows[0]["variant"] == "the chapter's run" and [r["within"] for r in rows] == [True, True, True, False, True]
+    assert rows[0]["variant"] == "the chapter's run"
+    assert [r["within"] for r in rows] == [True, True, True, False, True, True, True, True, True]

@@ -44,7 +44,9 @@ def what_we_ran(cfg, runs, gain):
     elif cfg.plan_compare:
         pp = runs["planned_estimated_gated"].params
         text += (f"\n\nThe planned connection (`mpdlib.control.connection`) is a linear programme solved by HiGHS "
-                 f"(in scipy): on the design model's level dynamics and the well's friction curve, the extraction "
+                 f"(in scipy): on the design model's level dynamics and the well's friction curve (the steady friction "
+                 f"of our well at each flow, as a fingerprint test would give it; below, what an error in it costs), "
+                 f"the extraction "
                  f"{'and fill pumps' if cfg.system == 'ors' else 'pump'} keep |BHP − ref| within "
                  f"{100 * pp['plan_margin']:.0f} % of the ±{cfg.conn_band_bar:g} bar band (the rest is left to the "
                  f"feedback), within the pump limits and rate limits. The fastest main-pump ramp for which such a "
@@ -98,8 +100,9 @@ def robustness_section(rows, band_bar):
     n = sum(r["within"] for r in rows)
     worst = max(r["max_abs_dev_bar"] for r in rows)
     return (f"\n\n**Does the verdict hang on a knob?** The planned connection on gated estimated BHP again with "
-            f"other sensor-noise seeds, with no margin left to the feedback, and on a grid twice as fine: within "
-            f"±{band_bar:g} bar in {n} of {len(rows)} runs, at worst {worst:.2f} bar.\n\n"
+            f"other sensor-noise seeds, with no margin left to the feedback, on a grid twice as fine, and with the "
+            f"plan made on a friction curve 10 % and 20 % off the well's (a fingerprint error; the feedback still "
+            f"acts on the well): within ±{band_bar:g} bar in {n} of {len(rows)} runs, at worst {worst:.2f} bar.\n\n"
             + markdown_table(["variant", "max |BHP − ref| [bar]", f"within ±{band_bar:g} bar"],
                              [[r["variant"], f"{r['max_abs_dev_bar']:.2f}", "yes" if r["within"] else "**no**"]
                               for r in rows]))

@@ -103,6 +103,8 @@ class ControlConfig(Schema):
                                  lo=0.0, lo_open=True, hi=50.0, used_if=_PLAN)
     plan_margin: float = param(0.6, "the plan uses this fraction of the band, leaving the rest to the feedback",
                                lo=0.0, hi=1.0, lo_open=True, used_if=_PLAN)
+    plan_friction_scale: float = param(1.0, "the plan's friction curve is the well's times this (a fingerprint "
+                                       "error)", lo=0.5, hi=2.0, used_if=_PLAN)
     pause_below_lpm: float = param(0.0, "the feedback pauses while the main pump is below this flow (0: never; "
                                    "mpdlib.control.regulator)", "l/min", lo=0.0, used_if=_STOP)
     feedforward: bool = param(False, "friction feed-forward from the known q_in schedule",
@@ -310,8 +312,9 @@ def friction_curve(cfg):
 
 def connection_problem(cfg, gain, band_bar=None):
     """The study's :class:`~mpdlib.control.connection.ConnectionProblem` (band ``band_bar``, default
-    ``conn_band_bar`` x ``plan_margin``)."""
+    ``conn_band_bar`` x ``plan_margin``; the friction curve scaled by ``plan_friction_scale``)."""
     q, F = friction_curve(cfg)
+    F = F * cfg.plan_friction_scale
     band = cfg.conn_band_bar * cfg.plan_margin if band_bar is None else band_bar
     return ConnectionProblem(cfg.system, gain, units.lpm_to_m3s(cfg.conn_q_lpm), units.lpm_to_m3s(pump_limit_lpm(cfg)),
                              pump_rate(cfg), pump_rate(cfg), tuple(q), tuple(F), cfg.conn_hold_s,

@@ -98,7 +98,8 @@ class ControlChapter(Schema):
     band_sweep_bar: list = param([1.0, 2.5, 5.0], "bands of the connection-time sweep (planned, gated estimated BHP)",
                                  "bar", lo=0.0, lo_open=True, kind="floats", used_if={"plan_compare": (True,)})
     robustness: bool = param(False, "also fly the planned connection on gated estimated BHP with other seeds, no "
-                             "plan margin and a finer grid (robustness_plan)", used_if={"plan_compare": (True,)})
+                             "plan margin, a finer grid and a wrong friction curve in the plan (robustness_plan)",
+                             used_if={"plan_compare": (True,)})
     physics_sensitivity: bool = param(False, "also rerun the measured-BHP connection with other gel, smoothing and "
                                       "laminar-law settings of the well, and without the drill-string valve",
                                       used_if=_CONN)
@@ -244,7 +245,11 @@ def band_sweep(cfg, runs=None, runner=None):
 
 ROBUSTNESS = (("seed 2", {"seed": 2}), ("seed 3", {"seed": 3}),
               ("no plan margin (plan_margin = 1)", {"plan_margin": 1.0}),
-              ("twice the grid (wellsim_cells x 2)", None))
+              ("twice the grid (wellsim_cells x 2)", None),
+              ("plan's friction 10 % low", {"plan_friction_scale": 0.9}),
+              ("plan's friction 10 % high", {"plan_friction_scale": 1.1}),
+              ("plan's friction 20 % low", {"plan_friction_scale": 0.8}),
+              ("plan's friction 20 % high", {"plan_friction_scale": 1.2}))
 """The robustness variants of the planned connection on gated estimated BHP: label, changed parameters (None:
 the doubled grid, which depends on the chapter's)."""
 
