@@ -393,3 +393,18 @@ def test_the_robustness_variants_change_one_thing_each_of_the_planned_estimated_
     rows = run_robustness(cfg, {"planned_estimated_gated": fake()}, fake)
     assert rows[0]["variant"] == "the chapter's run"
     assert [r["within"] for r in rows] == [True, True, True, False, True, True, True, True, True]
+
+
+def test_the_page_tables_keep_one_cell_per_column():
+    """A "|" inside a header or value would split its cell: every table line has as many bars as the header."""
+    from mpdlib.report import controlpage
+    runs = {"planned_estimated_gated": Fake({}, {}, {"plan_margin": 0.6, "conn_hold_s": 1000.0})}
+    sweep = [{"band_bar": 1.0, "infeasible": "no connection keeps"},
+             {"band_bar": 2.5, "duration_min": 49.3, "lead_s": 0.0, "ramp_s": 980.0, "max_abs_dev_bar": 1.2,
+              "within": True}]
+    robust = [{"variant": "seed 2", "max_abs_dev_bar": 1.3, "within": True},
+              {"variant": "plan's friction 20 % low", "max_abs_dev_bar": 2.9, "within": False}]
+    for text in (controlpage.sweep_section(sweep, runs), controlpage.robustness_section(robust, 2.5)):
+        lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+        assert len(lines) >= 4 and len({ln.count("|") for ln in lines}) == 1, lines
+    assert "in 1 of 2 runs, at worst 2.90 bar" in controlpage.robustness_section(robust, 2.5)

@@ -72,7 +72,7 @@ def sweep_section(sweep, runs):
             f"{100 * pp['plan_margin']:.0f} % of it), flown on gated estimated BHP against the high-fidelity well. "
             f"The connection time runs from the first pump move to the main pump back at full flow and includes "
             f"the {pp['conn_hold_s']:g} s hold.\n\n"
-            + markdown_table(["band", "connection [min]", "lead [s]", "ramp [s]", "max |BHP − ref| [bar]",
+            + markdown_table(["band", "connection [min]", "lead [s]", "ramp [s]", "max abs(BHP − ref) [bar]",
                               "within the band"], rows))
 
 
@@ -103,6 +103,6 @@ def robustness_section(rows, band_bar):
             f"other sensor-noise seeds, with no margin left to the feedback, on a grid twice as fine, and with the "
             f"plan made on a friction curve 10 % and 20 % off the well's (a fingerprint error; the feedback still "
             f"acts on the well): within ±{band_bar:g} bar in {n} of {len(rows)} runs, at worst {worst:.2f} bar.\n\n"
-            + markdown_table(["variant", "max |BHP − ref| [bar]", f"within ±{band_bar:g} bar"],
+            + markdown_table(["variant", "max abs(BHP − ref) [bar]", f"within ±{band_bar:g} bar"],
                              [[r["variant"], f"{r['max_abs_dev_bar']:.2f}", "yes" if r["within"] else "**no**"]
                               for r in rows]))
