@@ -257,8 +257,12 @@ def tracking_verdict(metrics, slew_up, slew_down, step_bar, every_s):
     ]
 
 
-def connection_verdict(metrics, band_bar, gate_lpm, trip_bound_bar=None):
-    """The connection page's lead: the thesis's PI against the planned connection, and the trip."""
+def connection_verdict(metrics, band_bar, gate_lpm, trip_bound_bar=None, robust=(), duration_min=None):
+    """The connection page's lead: the thesis's PI against the planned connection, and the trip.
+
+    ``robust``: the robustness rows (:func:`mpdlib.studies.controlchapter.run_robustness`); ``duration_min``: the
+    planned connection's length.
+    """
     out = []
     th = metrics["measured"]
     out.append(f"**The thesis's PI** (60 s ramps, PI throughout): up to {th['max_abs_dev_bar']:.2f} bar off the set "
@@ -272,7 +276,11 @@ def connection_verdict(metrics, band_bar, gate_lpm, trip_bound_bar=None):
                    f"**{'within' if ok else 'outside'} ±{band_bar:g} bar**, on our own high-fidelity well; "
                    f"{pm['max_abs_dev_bar']:.2f} bar on measured BHP. With the PI on the estimate down to zero flow "
                    f"it is {z['max_abs_dev_bar']:.2f} bar: below the gate the estimate is up to "
-                   f"{z['est_max_bar']:.1f} bar wrong, and the plan's pump flows are better than feedback on it.")
+                   f"{z['est_max_bar']:.1f} bar wrong, and the plan's pump flows are better than feedback on it."
+                   + (f" The connection takes {duration_min:.1f} min." if duration_min is not None else "")
+                   + (f" Within ±{band_bar:g} bar in {sum(r['within'] for r in robust)} of {len(robust)} runs with "
+                      f"other seeds, no plan margin, a finer grid and a friction curve up to 20 % off (below)."
+                      if robust else ""))
     if "trip_estimated_gated" in metrics:
         tm, te = metrics["trip_measured"], metrics["trip_estimated_gated"]
         bound = (f" The planner's model says no pump plan without warning can stay within less than "
