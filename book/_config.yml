@@ -3,7 +3,7 @@
 # never by jupyter-book itself. The HTML must load nothing from the internet.
 title: "Dual-gradient MPD: estimation and control, reproduced"
 author: "The mpdlib authors"
-copyright: "2025"
+copyright: "2025–2026"
 logo: ""
 
 # Only the pages listed in _toc.yml (generated from notebooks/studies.yml) are

@@ -136,7 +136,7 @@ chapters:
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  pout_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
-    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40, pout_outages_s: [[100.0, 150.0]]}
   outage-bhp-ors:
     title: "ORS with BHP absent 1000-1300 s and 2000-2300 s (thesis figure 7.16)"
     thesis: >-
@@ -145,7 +145,7 @@ chapters:
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
-    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40, bhp_outages_s: [[100.0, 150.0]]}
   long-outage-ors:
     title: "ORS with BHP absent 1000-2800 s at several flow levels (thesis figure 7.17)"
     thesis: >-
@@ -154,7 +154,7 @@ chapters:
     notebook: estimation.md
     parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: levels, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_outages_s: [[1000.0, 2800.0]], compare: [high_flow, flow_levels]}
-    smoke: {t_end_s: 300.0, wellsim_cells: 40}
+    smoke: {t_end_s: 300.0, wellsim_cells: 40, bhp_outages_s: [[100.0, 250.0]]}
   switched-filters-agr:
     title: "AGR with switched filters, one per band of q_in (thesis 7.3)"
     thesis: >-
@@ -258,3 +258,22 @@ chapters:
     parameters: {}
     smoke: {allow_missing: true}
     after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, delayed-wellsim-agr, piecewise-friction-agr, long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors, friction, identifiability]
+
+# The sidebar's parts, in reading order (thesis order within each); every chapter once. The `chapters:`
+# mapping above keeps the execution order (a chapter's `after:` chapters first).
+parts:
+  - caption: "Overview"
+    chapters: [claims]
+  - caption: "Reproduction: the design model (thesis chapter 6)"
+    chapters: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr]
+  - caption: "Our high-fidelity well (in place of WeMod)"
+    chapters: [well-model, friction, pressure-drop]
+  - caption: "Reproduction: the high-fidelity well (thesis chapter 7)"
+    chapters: [continuous-agr, continuous-ors, delayed-wellsim-agr, delayed-wellsim-ors, piecewise-friction-agr,
+               missing-bhp-agr, high-flow-wellsim-agr, high-flow-wellsim-ors, outage-pout-ors, outage-bhp-ors,
+               long-outage-ors, switched-filters-agr, compressible-agr]
+  - caption: "Control (thesis chapter 8)"
+    chapters: [control-tracking-agr, control-tracking-ors, control-connection-ors, control-connection-agr,
+               control-summary]
+  - caption: "Beyond the thesis"
+    chapters: [other-wells, ukf-vs-ekf, identifiability, monte-carlo, consistency-wellsim]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shlex
 import shutil
 import subprocess
 import sys
@@ -108,6 +109,13 @@ def test_parse_value_like_papermill():
         "g": "12", "h": 1000.0}
     with pytest.raises(S.StudiesError):
         S.parse_assignments(["novalue"])
+
+
+def test_lists_and_mappings_are_parsed_as_yaml():
+    assert S.parse_assignments(["o=[[1000, 1300], [2000, 2300]]", "b=[1, 2.5, 1e3]", "m={a: 1, b: x}"]) == {
+        "o": [[1000, 1300], [2000, 2300]], "b": [1, 2.5, 1000.0], "m": {"a": 1, "b": "x"}}
+    with pytest.raises(S.StudiesError, match=r"bad list or mapping '\[1, 2'"):
+        S.parse_assignments(["b=[1, 2"])
 
 
 def test_unknown_parameter_is_refused(tmp_path):
@@ -261,7 +269,7 @@ def test_book_builds_offline(tmp_path):
     chapters = S.load_studies(STUDIES)
 
     def execute(cid):
-        smoke = " ".join(f"{k}={v}" for k, v in S.SMOKE_OVERRIDES[cid].items())
+        smoke = " ".join(shlex.quote(f"{k}={v}") for k, v in S.SMOKE_OVERRIDES[cid].items())
         return cid, run_chapter(cid, tmp_path, "--params", smoke)
 
     # chapters that read other chapters' results (`after:`) run once those are done

@@ -44,6 +44,7 @@ import re
 import shlex
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -304,6 +305,38 @@ def _git(*args: str) -> str:
         return ""
 
 
+def validate(nb, params: dict) -> None:
+    """Validate ``params`` against the schema the notebook's parameters cell names (ValueError naming the field,
+    its value and the allowed range); a notebook without a schema is not checked here."""
+    from mpdlib.studies.schema import RESERVED, schema_of_cell
+    cell = next((c for c in nb.cells if "parameters" in c.get("metadata", {}).get("tags", [])), None)
+    schema = schema_of_cell(cell.source) if cell is not None else None
+    if schema is not None:
+        reserved = {name for name, _, _ in RESERVED}
+        schema.from_params(**{k: v for k, v in params.items() if k not in reserved})
+
+
+def ipc_kernel_manager(directory: str):
+    """A kernel manager whose kernel talks over IPC sockets in ``directory``, not over local TCP.
+
+    The chapter's kernel is private to this process: IPC sockets in a fresh temporary directory keep it
+    so, and the kernel does not warn about unencrypted TCP on every chapter.
+    """
+    from jupyter_client.manager import AsyncKernelManager
+    from traitlets import default
+
+    class IPCKernelManager(AsyncKernelManager):
+        @default("transport")
+        def _transport_default(self):
+            return "ipc"
+
+        @default("ip")
+        def _ip_default(self):
+            return os.path.join(directory, "kernel")
+
+    return IPCKernelManager
+
+
 def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, seconds: float,
                         book_dir: Path, seed=None) -> str:
     """The provenance box of a chapter: parameters, seed, code version, packages, time, downloads."""
@@ -419,14 +452,23 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         # ... but a chapter whose studies entry cannot run is not published
         remove_outputs(cid, book_dir, build_dir)
         raise
-    if check_only:
-        return 0
-
-    book_dir.mkdir(parents=True, exist_ok=True)
     params = dict(entry_params)
     if "well_overrides" in overrides and "well_overrides" in params:   # a field changed on the command line
         overrides = {**overrides, "well_overrides": {**params["well_overrides"], **overrides["well_overrides"]}}
     params.update(overrides)
+    try:
+        validate(nb, params)             # the merged parameters, before any kernel starts
+    except ValueError as exc:
+        origin = "the command line" if overrides else f"studies file {studies.name}"
+        if not overrides:                # a chapter whose studies entry cannot run is not published
+            remove_outputs(cid, book_dir, build_dir)
+        raise S.StudiesError(f"chapter {cid!r} ({origin}): {exc}"
+                             + ("; the previous page is kept" if overrides and (book_dir / f"{cid}.ipynb").exists()
+                                else "")) from None
+    if check_only:
+        return 0
+
+    book_dir.mkdir(parents=True, exist_ok=True)
     params["chapter_id"] = cid
     params["out_dir"] = str(book_dir)
     if "thesis_text" in allowed:  # the chapter's account of the thesis, from its studies entry
@@ -445,17 +487,22 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
 
     t0 = time.perf_counter()
     try:
-        papermill.execute_notebook(
-            nb, str(tmp), parameters=params, kernel_name=KERNEL,
-            cwd=str(source.parent), progress_bar=False, log_output=log_output,
-        )
+        with tempfile.TemporaryDirectory(prefix="mpdlib-kernel-") as kernel_dir:
+            papermill.execute_notebook(
+                nb, str(tmp), parameters=params, kernel_name=KERNEL,
+                cwd=str(source.parent), progress_bar=False, log_output=log_output,
+                kernel_manager_class=ipc_kernel_manager(kernel_dir),
+            )
     except BaseException as exc:  # noqa: BLE001 (includes KeyboardInterrupt)
         seconds = time.perf_counter() - t0
         tmp.unlink(missing_ok=True)
         record.unlink(missing_ok=True)
         print_failure(cid, exc)
-        remove_outputs(cid, book_dir, build_dir)
-        (build_dir / "times" / f"{cid}.json").unlink(missing_ok=True)
+        if overrides and target.exists():   # a rerun with overrides that fails leaves the good page alone
+            print(f"run_chapter: {cid}: the previous page, notebook and data are kept", file=sys.stderr)
+        else:                               # a studies-file run that fails is not published
+            remove_outputs(cid, book_dir, build_dir)
+            (build_dir / "times" / f"{cid}.json").unlink(missing_ok=True)
         print(f"run_chapter: {cid}: failed after {seconds:.1f} s", file=sys.stderr)
         return 1
     seconds = time.perf_counter() - t0
@@ -494,7 +541,8 @@ def _build_dir(args):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(
         description="Execute one chapter of the book with papermill.",
-        epilog="Values are parsed like papermill -p: True/False/None, int, float, else str.",
+        epilog="Values are parsed like papermill -p: True/False/None, int, float, else str; a value starting "
+               "with [ or { is a YAML list or mapping, e.g. P=\"band_sweep_bar=[1,2.5]\".",
     )
     ap.add_argument("chapter", help="chapter id in the studies file")
     ap.add_argument("--params", "-P", default="",
@@ -510,7 +558,7 @@ def main(argv=None) -> int:
     ap.add_argument("--log-output", action="store_true",
                     help="stream the notebook's output while it runs")
     ap.add_argument("--check", action="store_true",
-                    help="only check the chapter id and parameter names, run nothing")
+                    help="only check the chapter id, parameter names and values, run nothing")
     args = ap.parse_args(argv)
 
     studies = args.studies.resolve()

@@ -16,7 +16,8 @@ build-system files that follow from it:
       executed notebook depends on its notebook source, its entry stamp, its
       ``after:`` chapters, its deps file (below) and every non-``.py`` file under
       ``mpdlib/``;
-    * ``book/_toc.yml``: index, intro, then the chapters in file order;
+    * ``book/_toc.yml``: index, intro, then the chapters in file order, or in the parts of the
+      studies file's ``parts:`` list (the sidebar's groups);
     * removes the executed notebook, results, page, stamps and dependency file of
       chapters that are no longer in the studies file (no stale page is ever
       published).
@@ -157,11 +158,20 @@ def write_if_different(path: Path, text: str) -> bool:
 # parameter values
 # ---------------------------------------------------------------------------
 def parse_value(text: str):
-    """Parse a command-line value the way ``papermill -p`` does.
+    """Parse a command-line value the way ``papermill -p`` does, and lists and mappings as YAML.
 
     True/False/None (also true/false/null), int, float; anything else is a
-    string.  Quotes around a value are removed.
+    string.  Quotes around a value are removed. A value that starts with ``[`` or
+    ``{`` is a YAML flow list or mapping (``[[1000, 1300], [2000, 2300]]``), its
+    strings parsed again by these rules (so ``[1e3]`` is ``[1000.0]``).
     """
+    if text[:1] in ("[", "{"):
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            raise StudiesError(f"bad list or mapping {text!r}: {str(exc).splitlines()[0]}; write e.g. "
+                               f"[1, 2.5] or [[1000, 1300], [2000, 2300]] (quote it if it holds spaces)") from None
+        return _typed(value)
     if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"":
         return text[1:-1]
     lowered = {"true": True, "false": False, "none": None, "null": None}
@@ -173,6 +183,15 @@ def parse_value(text: str):
         except ValueError:
             pass
     return text
+
+
+def _typed(value):
+    """YAML's value with its strings parsed by :func:`parse_value` (YAML reads ``1e3`` as a string)."""
+    if isinstance(value, list):
+        return [_typed(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _typed(v) for k, v in value.items()}
+    return parse_value(value) if isinstance(value, str) else value
 
 
 def parse_assignments(items: list[str]) -> dict:
@@ -302,16 +321,46 @@ def chapters_mk(chapters: dict, studies: Path, notebooks_dir: Path, book_dir: Pa
     return "\n".join(lines) + ("\n" if data_files else "")
 
 
-def toc_yml(chapters: dict) -> str:
-    doc = {
-        "format": "jb-book",
-        "root": "index",
-        # numbered chapters, so figures are "Fig. 3.2" (numfig_secnum_depth: 1)
-        "options": {"numbered": True},
-        "chapters": [{"file": "intro"}]
-        + [{"file": cid, "title": entry["title"]} for cid, entry in chapters.items()]
-        + [{"file": "references"}],
-    }
+def load_parts(path: Path, chapters: dict) -> list[tuple[str, list[str]]] | None:
+    """The sidebar's parts from the studies file's optional top-level ``parts:`` list, or None.
+
+    Each part is ``{caption: ..., chapters: [ids]}``; together they must list every chapter exactly
+    once. The parts set the reading order of the book; the ``chapters:`` mapping keeps the execution
+    order (a chapter's ``after:`` chapters come first there).
+    """
+    data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    parts = data.get("parts")
+    if parts is None:
+        return None
+    if not isinstance(parts, list) or not all(isinstance(p, dict) and set(p) == {"caption", "chapters"}
+                                              and isinstance(p["chapters"], list) for p in parts):
+        raise StudiesError(f"{path}: 'parts:' must be a list of {{caption: ..., chapters: [ids]}}")
+    listed = [c for p in parts for c in p["chapters"]]
+    unknown = sorted(set(listed) - set(chapters))
+    missing = [c for c in chapters if c not in listed]
+    twice = sorted({c for c in listed if listed.count(c) > 1})
+    if unknown or missing or twice:
+        raise StudiesError(f"{path}: 'parts:' must list every chapter once; unknown {unknown}, missing {missing}, "
+                           f"twice {twice}")
+    return [(str(p["caption"]), [str(c) for c in p["chapters"]]) for p in parts]
+
+
+def toc_yml(chapters: dict, parts: list | None = None) -> str:
+    """The book's table of contents: index, intro, the chapters (in their parts, if any), references."""
+    entry = lambda cid: {"file": cid, "title": chapters[cid]["title"]}
+    if parts is None:
+        doc = {
+            "format": "jb-book",
+            "root": "index",
+            # numbered chapters, so figures are "Fig. 3.2" (numfig_secnum_depth: 1)
+            "options": {"numbered": True},
+            "chapters": [{"file": "intro"}] + [entry(cid) for cid in chapters] + [{"file": "references"}],
+        }
+    else:   # the intro opens the first part, the references close the last; numbering runs on across parts
+        body = [{"caption": cap, "numbered": True, "chapters": [entry(c) for c in ids]} for cap, ids in parts]
+        body[0]["chapters"].insert(0, {"file": "intro"})
+        body[-1]["chapters"].append({"file": "references"})
+        doc = {"format": "jb-book", "root": "index", "parts": body}
     header = "# Generated by tools/studies.py from notebooks/studies.yml; do not edit.\n"
     return header + yaml.safe_dump(doc, sort_keys=False, allow_unicode=True)
 
@@ -362,7 +411,7 @@ def generate(studies: Path, notebooks_dir: Path, book_dir: Path, build_dir: Path
     (build_dir / "mpdlib.files").unlink(missing_ok=True)  # the old list of every mpdlib file
     write_if_different(build_dir / "chapters.mk",
                        chapters_mk(chapters, studies, notebooks_dir, book_dir, build_dir, data_files))
-    write_if_different(book_dir / "_toc.yml", toc_yml(chapters))
+    write_if_different(book_dir / "_toc.yml", toc_yml(chapters, load_parts(studies, chapters)))
     for p in remove_stale(chapters, book_dir, build_dir):
         print(f"studies: removed stale {os.path.relpath(p, REPO)}")
 

@@ -160,6 +160,11 @@ class StudyConfig(Schema):
         n = self.t_end_s / self.dt_s
         if abs(n - round(n)) > 1e-9:
             raise ValueError(f"t_end_s = {self.t_end_s:g} s must be a whole multiple of dt_s = {self.dt_s:g} s")
+        for name in ("pout_outages_s", "bhp_outages_s"):       # an outage must fall inside the run
+            for t0, t1 in getattr(self, name):
+                if not 0.0 <= t0 < t1 <= self.t_end_s:
+                    raise ValueError(f"{name} window [{t0:g}, {t1:g}] s is out of range; allowed: 0 <= t0 < t1 <= "
+                                     f"t_end_s = {self.t_end_s:g} s (an outage inside the run)")
         spec = build.well_spec(self)          # refuses a bad well before any run
         spec.check_system(self.system)
         h_r = spec.pump_depth_m
