@@ -201,8 +201,42 @@ def add_deps_cell(nb, record: Path) -> None:
     nb.cells.append(nbformat.v4.new_code_cell(src, metadata={"tags": [DEPS_TAG, "remove-cell"]}))
 
 
+FIGURE_DPI = 200
+"""Resolution of every figure of the book: a 9-inch figure is about 1500 px wide, sharp on any screen."""
+
+FIGURE_CELL = f"""\
+# tools/run_chapter.py: one figure resolution for the whole book (not on the page)
+import matplotlib
+matplotlib.rcParams.update({{"figure.dpi": {FIGURE_DPI}, "savefig.dpi": {FIGURE_DPI}}})
+"""
+
+
+def add_figure_cell(nb) -> None:
+    """Prepend the cell that sets the figure resolution (removed with the recording cell after the run)."""
+    import nbformat
+
+    nb.cells.insert(0, nbformat.v4.new_code_cell(FIGURE_CELL, metadata={"tags": [DEPS_TAG, "remove-cell"]}))
+
+
+def add_alt_text(nb) -> int:
+    """Give every captioned figure cell an alt text: its caption, without MyST roles (not the image's hash).
+
+    A cell that sets ``mystnb: image: alt:`` itself keeps it. Returns the number of cells changed.
+    """
+    n = 0
+    for cell in nb.cells:
+        meta = cell.get("metadata", {}).get("mystnb", {})
+        cap = meta.get("figure", {}).get("caption") if isinstance(meta.get("figure"), dict) else None
+        if not cap or (isinstance(meta.get("image"), dict) and meta["image"].get("alt")):
+            continue
+        text = re.sub(r"\{[a-z]+\}`([^`]*)`", lambda m: m.group(1).split("<")[0].strip(), str(cap))  # {doc}`x <y>`
+        meta.setdefault("image", {})["alt"] = " ".join(text.replace("`", "").split())
+        n += 1
+    return n
+
+
 def remove_deps_cell(path: Path) -> None:
-    """Drop the recording cell from the executed notebook."""
+    """Drop the recording and figure cells (tagged ``DEPS_TAG``) from the executed notebook."""
     import nbformat
 
     nb = nbformat.read(str(path), as_version=4)
@@ -482,6 +516,8 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     deps.parent.mkdir(parents=True, exist_ok=True)
     record = deps.with_name(f".{cid}.{os.getpid()}.imports.json")
     add_deps_cell(nb, record)
+    add_figure_cell(nb)
+    add_alt_text(nb)
     shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir", "thesis_text"))
     print(f"run_chapter: {cid}: {source.name} [{shown}]", flush=True)
 
