@@ -91,4 +91,9 @@ def test_page_text_reports_the_run():
     assert "every 30 s and 30 s late, fused in mode `rollback`" in text and "took 1.23 s" in text
     table = page.results_table(r.metrics)
     assert f"{r.metrics['n_bhp_arrivals']} / {r.metrics['n_rollbacks']}" in table
+    # a band the run never entered says so, never "nan"; and every row keeps its two cells
+    m = {**r.metrics, "bhp_rmse_below_80lpm_bar": float("nan"), "bhp_max_below_80lpm_bar": float("nan")}
+    table = page.results_table(m)
+    assert "nan" not in table and "— (no step in that band)" in table
+    assert {ln.count("|") for ln in table.splitlines() if ln.startswith("|")} == {3}
     assert "Between BHP arrivals" in page.verdicts(p, r.table, r.metrics)

@@ -244,7 +244,8 @@ r.url = location.href;
 r.title = document.title;
 r.images = Array.from(document.images).map((i) => ({
   src: i.currentSrc || i.src || i.getAttribute('src') || '', complete: i.complete,
-  w: i.naturalWidth, h: i.naturalHeight}));
+  w: i.naturalWidth, h: i.naturalHeight, alt: i.getAttribute('alt') || ''}));
+r.text = (document.querySelector('main') || document.body).innerText;
 r.mjx = document.querySelectorAll('mjx-container').length;
 r.mathjax_loaded = !!(window.MathJax && window.MathJax.startup);
 r.math = Array.from(document.querySelectorAll('span.math, div.math')).filter((e) => !e.closest('pre'));
@@ -469,6 +470,11 @@ def check_page(br: Browser, server: Server, page: str, rep: Report, args) -> dic
         if not (img["complete"] and img["w"] > 0 and img["h"] > 0):
             rep.fail(page, f"image not loaded ({img['w']}x{img['h']}, complete={img['complete']}): "
                            f"{img['src']}")
+        if re.fullmatch(r"[0-9a-f]{32,}(\.\w+)?", img["alt"].strip()):
+            rep.fail(page, f"image alt text is a hash, not a description: {img['alt'][:20]}... ({img['src']})")
+    # values a reader cannot use: Python's "nan" where a number belongs
+    for m in re.finditer(r"(?<![\w.])nan(?!\w)", info["text"]):
+        rep.fail(page, f"'nan' shown: ...{info['text'][max(0, m.start() - 60):m.end() + 20]!r}...")
     # math
     rep.counts["equations"] += info["mjx"]
     if info["math_total"]:

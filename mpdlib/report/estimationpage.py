@@ -16,7 +16,10 @@ from mpdlib.report.tables import markdown_table
 from mpdlib.studies.tuning import resolve as resolve_tuning
 
 
-def _f3(a, b):
+def _f3(a, b, none="— (no step in that band)"):
+    """``a / b`` with three decimals, or ``none`` where there is no value (the run never entered that band)."""
+    if a is None or b is None or not (np.isfinite(a) and np.isfinite(b)):
+        return none
     return f"{a:.3f} / {b:.3f}"
 
 
@@ -158,7 +161,7 @@ def results_table(m):
          _f3(m["bhp_rmse_low_flow_bar"], m["bhp_max_low_flow_bar"])],
         ["BHP error at q_in < 80 l/min (after 300 s): RMSE / max [bar]",
          _f3(m["bhp_rmse_below_80lpm_bar"], m["bhp_max_below_80lpm_bar"])],
-        ["time for |BHP error| to stay below 1 bar [s]", f"{m['t_bhp_below_1bar_s']:g}"],
+        ["time for the BHP error to stay within ±1 bar [s]", f"{m['t_bhp_below_1bar_s']:g}"],
         ["final error of h [m]", f"{m['h_err_final_m']:.3f}"],
         ["final error of ρ_a [kg/m³]", f"{m['rho_err_final_kgm3']:.3f}"],
         ["friction at 1000 l/min: estimate ± σ / truth [bar]",
