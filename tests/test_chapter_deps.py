@@ -123,10 +123,20 @@ def test_failed_run_removes_deps_file(tmp_path):
     r = run_chapter("flaky", tmp_path, "--params", "fail=False", studies=studies)
     assert r.returncode == 0, r.stderr
     assert UNITS in read_deps(deps)[1]  # an override run records its deps too
+    page = tmp_path / "book" / "flaky.ipynb"
+    good = page.read_text()
+    # a rerun with overrides that fails keeps the good page and its deps, and says so
     r = run_chapter("flaky", tmp_path, "--params", "fail=True", studies=studies)
     assert r.returncode != 0 and "deliberate-failure-marker" in r.stderr
+    assert "the previous page, notebook and data are kept" in r.stderr
+    assert page.read_text() == good and UNITS in read_deps(deps)[1]
+    assert sorted(p.name for p in deps.parent.iterdir()) == ["flaky.d"], "temporary files left in deps/"
+    # a studies-file run that fails publishes nothing
+    write_studies(studies, {"flaky": {"title": "Flaky", "notebook": "t.md", "parameters": {"fail": True}}})
+    r = run_chapter("flaky", tmp_path, studies=studies)
+    assert r.returncode != 0 and "deliberate-failure-marker" in r.stderr
     assert not deps.exists()
-    assert not (tmp_path / "book" / "flaky.ipynb").exists()
+    assert not page.exists()
     assert not list(deps.parent.iterdir()), "temporary files left in deps/"
 
 
