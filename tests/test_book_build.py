@@ -17,6 +17,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -90,9 +91,10 @@ def make_plan(book: Path, build: Path, studies: Path, *args, goal="book", date_n
     override run (dated 1970) nor a library file someone edited since the chapters ran
     plans a chapter: what is planned is what the deps files and ``args`` (-W) say.
     """
-    if date_now:
+    if date_now:    # one time for all: dated one by one, a clock tick between two would order them
+        now = time.time()
         for nb in book.glob("*.ipynb"):
-            os.utime(nb)
+            os.utime(nb, (now, now))
     env = {k: v for k, v in os.environ.items()  # not the jobserver or flags of a calling make
            if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "MAKEOVERRIDES")}
     r = run([MAKE, "-C", REPO, "--no-print-directory", "-n", *args, goal,
