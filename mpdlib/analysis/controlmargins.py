@@ -25,7 +25,8 @@ BENCHMARK = {"gm_db": 9.1, "pm_deg": 80.0}
 
 
 def loop_margins(ctrl_cfg, gain, points=OPERATING_POINTS, delays_s=(0.0, 30.0)):
-    """Margins at each operating point and delay: ``[{q_in_lpm, h_m, delay_s, gm_db, pm_deg, w_gc_rad_s}, ...]``.
+    """Margins at each operating point and delay: ``[{q_in_lpm, h_m, delay_s, gm_db, pm_deg, w_gc_rad_s,
+    crossover_period_s}, ...]``.
 
     Parameters
     ----------
@@ -55,14 +56,15 @@ def loop_margins(ctrl_cfg, gain, points=OPERATING_POINTS, delays_s=(0.0, 30.0)):
         for d in delays_s:
             m = bhp_loop_margins(model, x, q_si, Kp, Ti, c.Ts_s, delay_s=d)
             rows.append({"q_in_lpm": float(q), "h_m": float(h), "delay_s": float(d), "gm_db": float(m.gm_db),
-                         "pm_deg": float(m.pm_deg), "w_gc_rad_s": float(m.w_gc)})
+                         "pm_deg": float(m.pm_deg), "w_gc_rad_s": float(m.w_gc),
+                         "crossover_period_s": float(2 * np.pi / m.w_gc)})
     return rows
 
 
 def margins_table(rows):
     """Headers and rows for the page, the benchmark's baseline last."""
     body = [[f"{r['q_in_lpm']:g}", f"{r['h_m']:.0f}", f"{r['delay_s']:g}", f"{r['gm_db']:.1f}", f"{r['pm_deg']:.1f}",
-             f"{2 * np.pi / r['w_gc_rad_s']:.0f}"] for r in rows]
+             f"{r['crossover_period_s']:.0f}"] for r in rows]
     body.append(["benchmark baseline (I-P, deepwater well)", "—", "—", f"{BENCHMARK['gm_db']:g}", f"{BENCHMARK['pm_deg']:g}",
                  "—"])
     return ["main-pump flow [l/min]", "mud level [m]", "delay [s]", "gain margin [dB]", "phase margin [°]",

@@ -44,7 +44,7 @@ pump plan can keep. The feasibility of a longer lead or ramp is never worse (a
 plan can wait), so the bisection is sound.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import sparse
@@ -113,8 +113,8 @@ class ConnectionProblem:
         return np.interp(q, self.friction_q, self.friction)
 
     def with_(self, **kw):
-        """A copy with some fields changed."""
-        return ConnectionProblem(**{**self.__dict__, **kw})
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **kw)
 
 
 @dataclass(frozen=True)

@@ -4,8 +4,6 @@ Each function takes the chapter's schema (:class:`~mpdlib.studies.controlchapter
 (``{run key: ControlResult}``) and numbers the notebook already has, and returns Markdown.
 """
 
-import math
-
 from mpdlib import units
 from mpdlib.analysis.controlmargins import BENCHMARK, margins_table
 from mpdlib.report.tables import markdown_table
@@ -33,7 +31,7 @@ def what_we_ran(cfg, runs, gain):
         f"level that gives the first set point, after {p0['warmup_s']:g} s of open-loop circulation for the "
         f"estimator.")
     if cfg.scenario == "tracking":
-        pf, pt = p0, runs["thesis_steps"].params
+        pf, pt = p0, runs["thesis_steps"].params      # the followable runs' and the thesis's staircase
         text += (f"\n\nThe thesis's staircase (run on measured BHP) goes from {pt['ref_start_bar']:g} down to "
                  f"{pt['ref_low_bar']:g} and up to {pt['ref_end_bar']:g} bar in {pt['ref_step_bar']:g} bar steps every "
                  f"{pt['step_every_s']:g} s. The followable reference takes the same steps from "
@@ -80,7 +78,7 @@ def margins_section(margins, tau_c_s):
     """The stability-margins paragraph and table (:func:`mpdlib.analysis.controlmargins.loop_margins` rows)."""
     direct = [m for m in margins if m["delay_s"] == 0.0]
     gm, pm = min(m["gm_db"] for m in direct), min(m["pm_deg"] for m in direct)
-    period = 2 * math.pi / direct[0]["w_gc_rad_s"] / 60.0
+    period = direct[0]["crossover_period_s"] / 60.0
     return ("Gain and phase margins of the sampled PI loop on the compressible design model, linearised at three "
             "operating points (`mpdlib.analysis.controlmargins`). The well's pumps are rate limited with no lag, so "
             "the small-signal pump is a unit gain. With no delay the loop reads measured BHP or the estimator's BHP "
