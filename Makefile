@@ -1,15 +1,26 @@
 # Dual-gradient MPD: estimation and control, reproduced.
 #
-#   make book                      execute the chapters that changed, build the HTML
-#   make -j2 book                  the same, two chapters at a time
+#   make book                      execute the chapters that changed (on every core), build the HTML
+#   make -j1 book                  the same, one chapter at a time (-j2: two at a time)
 #   make chapter CH=<id> P="a=1"   re-run one chapter with overrides, rebuild the HTML
 #   make test                      run the test suite
 #   make bench                     run the benchmarks
 #   make check-html                open every built page in headless Chromium (offline)
 #   make sweep                     run the example parameter sweep on a dask LocalCluster (build/sweeps/example.jsonl)
+#   make sweep GRID=<file.yml> SWEEP="name=[v1,v2] other=v"
+#                                  another grid: the file's (default notebooks/sweeps/example.yml),
+#                                  with SWEEP's axes and fixed values on top
 #   make clean                     remove executed notebooks, results and build output
 #
-# Every target creates .venv first when it is missing.
+# Every target creates .venv first when it is missing, and builds it again when it
+# belongs to another checkout (a copied or moved .venv; see "setup" below).
+#
+# make book executes the chapters in one sub-make, with -j<cores> (nproc) unless a
+# -j was given (make -j1 book: one at a time), then builds the HTML serially in
+# another, and ends with the wall time of each phase ("make book: chapters 95 s,
+# HTML 40 s").  Each chapter prints "[n/N] <id> (last time 6 s)" as it starts: N
+# is how many chapters this make executes (what `make -n` would run), n counts the
+# starts (tools/studies.py progress_line).
 #
 # A chapter (book/<id>.ipynb) is re-executed only when its notebook, its own entry
 # in notebooks/studies.yml, a chapter it reads (`after:`), or a library file it uses
@@ -23,7 +34,7 @@
 # run (gcc -MD -MP style: a deleted or renamed module re-executes the chapter) and
 # included below; an executed notebook without its deps file (never run, or run
 # before the deps were recorded) is out of date.
-# The top-level targets run the generator first and then a sub-make that reads the
+# The top-level targets run the generator first and then sub-makes that read the
 # fresh fragment.
 #
 #   make -n -W mpdlib/report/plotting.py book   which chapters an edit would re-run
@@ -61,25 +72,91 @@ HTML_BUILD := $(VENV)/bin/jupyter-book build $(BOOK) --all -W -n --keep-going -q
 # chapters here instead, so `make -n -W <file> book` shows what an edit would re-run.
 DRY_RUN := $(findstring n,$(firstword -$(MAKEFLAGS)))
 
-.PHONY: book chapter test bench sweep clean generate _book _chapter
+.PHONY: book chapter test bench sweep clean generate _book _chapters _chapter FORCE
 
 # --------------------------------------------------------------------------- setup
-$(VENV_STAMP): environment.txt pyproject.toml
+# A .venv belongs to one checkout: `pip install -e .` points its mpdlib at this
+# directory, and the python3 kernel spec and the scripts in .venv/bin name this
+# directory's .venv/bin/python.  Copied or moved with the checkout (cp -a, mv), it
+# would silently run the other checkout's library.  So the stamp records the
+# checkout it was installed for, and on every make VENV_FOREIGN says why .venv is
+# another checkout's: its stamp names another checkout (or, in a stamp from before
+# it held the path, its kernel spec names another interpreter).  Then the stamp's
+# rule builds .venv again from scratch, for this checkout.
+#
+# A .venv that is a symbolic link to another checkout's (a scratch copy sharing the
+# environment) is never installed into: through the link, that would repoint the
+# other checkout's mpdlib and kernel here.  It is used as it is, its stamp never out
+# of date, and make warns that the chapters run the other checkout's mpdlib.
+VENV_KERNEL  := $(VENV)/share/jupyter/kernels/python3/kernel.json
+VENV_FOREIGN := $(shell \
+  if [ -f '$(VENV_STAMP)' ]; then \
+    owner=$$(head -n 1 '$(VENV_STAMP)'); \
+    if [ -n "$$owner" ]; then \
+      [ "$$owner" = '$(CURDIR)' ] || echo "was installed for $$owner"; \
+    elif [ -f '$(VENV_KERNEL)' ] && ! grep -qF '"$(abspath $(VENV))/bin/python"' '$(VENV_KERNEL)'; then \
+      echo "has a python3 kernel that runs $$(sed -n 's|^ *"\(/[^"]*\)",*$$|\1|p' '$(VENV_KERNEL)' | head -n 1)"; \
+    fi; \
+  fi)
+VENV_LINKED  := $(if $(VENV_FOREIGN),$(shell test -L '$(VENV)' && readlink -f '$(VENV)'))
+
+ifeq ($(VENV_LINKED),)
+$(VENV_STAMP): environment.txt pyproject.toml $(if $(VENV_FOREIGN),FORCE)
+	$(if $(VENV_FOREIGN),@echo "make: $(VENV) $(VENV_FOREIGN) (this checkout is $(CURDIR)): building it again")
+	$(if $(VENV_FOREIGN),$(PYTHON3) -m venv --clear $(VENV))
 	test -x $(PY) || $(PYTHON3) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
 	$(PY) -m pip install -r environment.txt
 	$(PY) -m pip install -e . --no-deps
 	$(PY) -m ipykernel install --sys-prefix --name python3 --display-name "Python 3 (.venv)"
-	touch $@
+	echo '$(CURDIR)' > $@
+else
+$(VENV_STAMP):
+ifeq ($(MAKELEVEL),0)
+$(warning $(VENV) is a link to $(VENV_LINKED), which $(VENV_FOREIGN): the chapters run that checkout's mpdlib, not this one's; make does not install into it (remove the link and make builds this checkout's own $(VENV)))
+endif
+endif
+
+FORCE:
 
 # --------------------------------------------------------------------------- book
 generate: $(VENV_STAMP)
 	$(PY) tools/studies.py generate $(PATHS)
 
-book: generate $(if $(DRY_RUN),_book)
-	$(if $(DRY_RUN),,+$(MAKE) --no-print-directory _book)
+# Progress: before a sub-make executes chapters, $(call plan,<goal>) writes the ids
+# of the chapters it will execute (those `make -n <goal>` runs) to $(PROGRESS)/plan;
+# the sub-make gets MPDLIB_PROGRESS=$(PROGRESS), and each tools/run_chapter.py it
+# starts appends its id to $(PROGRESS)/started (one atomic append: no lock, also
+# under -j) and prints "[n/N] <id> (last time 6 s)".
+PROGRESS := $(abspath $(BUILD))/progress
+define plan
++@mkdir -p '$(PROGRESS)' && rm -f '$(PROGRESS)/started' && \
+  $(MAKE) -n --no-print-directory $(1) \
+  | sed -nE "s/^.*tools\/run_chapter\.py '?([A-Za-z0-9_-]+).*$$/\1/p" > '$(PROGRESS)/plan'
+endef
 
-_book: $(CHAPTER_NOTEBOOKS)
+# The -j of the sub-make that executes the chapters: every core, unless this make was
+# given one (-j1: one chapter at a time).  MAKEFLAGS holds -j only while recipes run,
+# hence `=`.
+CHAPTER_JOBS = $(if $(filter -j%,$(MAKEFLAGS)),,-j$(shell nproc 2>/dev/null || echo 1))
+
+# book: the chapters in one sub-make, the HTML (serial) in a second one, which finds
+# the chapters up to date; then the wall time of each phase.
+book: generate $(if $(DRY_RUN),_book)
+ifeq ($(DRY_RUN),)
+	$(call plan,_chapters)
+	@date +%s > '$(PROGRESS)/chapters.start'
+	+$(MAKE) $(strip --no-print-directory $(CHAPTER_JOBS)) _chapters MPDLIB_PROGRESS='$(PROGRESS)'
+	@date +%s > '$(PROGRESS)/html.start'
+	+$(MAKE) --no-print-directory _book
+	@chapters=$$(cat '$(PROGRESS)/chapters.start'); html=$$(cat '$(PROGRESS)/html.start'); \
+	  echo "make book: chapters $$((html - chapters)) s, HTML $$(($$(date +%s) - html)) s"
+endif
+
+_chapters: $(CHAPTER_NOTEBOOKS)
+	@:
+
+_book: _chapters
 	$(HTML_BUILD)
 	$(PY) tools/studies.py report $(PATHS)
 
@@ -89,9 +166,15 @@ _book: $(CHAPTER_NOTEBOOKS)
 chapter: generate $(if $(DRY_RUN),_chapter)
 	@if [ -z '$(CH)' ]; then echo 'usage: make chapter CH=<chapter id> [P="name=value ..."]' >&2; exit 2; fi
 	$(PY) tools/run_chapter.py '$(CH)' --params '$(P)' --check $(PATHS)
-	$(if $(DRY_RUN),,+$(MAKE) --no-print-directory _chapter CH='$(CH)' P='$(P)')
+	$(if $(DRY_RUN),,$(call plan,_chapter CH='$(CH)' P='$(P)' $(CH_OLD)))
+	$(if $(DRY_RUN),,+$(MAKE) --no-print-directory _chapter CH='$(CH)' P='$(P)' MPDLIB_PROGRESS='$(PROGRESS)' $(CH_OLD))
 
+# The sub-make takes CH's own notebook as up to date (-o): a chapter that reads it
+# (`after:`, e.g. the claims ledger) would otherwise first re-run CH from its studies
+# entry, and then the recipe would run it again with the overrides.  A chapter that
+# reads CH is not re-run for the overrides: its page keeps the studies-file numbers.
 # (CHAPTER_NOTEBOOKS are spelled relative to this directory, BOOK may not be)
+CH_OLD = $(foreach f,$(filter %/$(CH).ipynb $(CH).ipynb,$(CHAPTER_NOTEBOOKS)),-o '$(f)')
 _chapter: $(filter-out %/$(CH).ipynb $(CH).ipynb,$(CHAPTER_NOTEBOOKS))
 	$(PY) tools/run_chapter.py '$(CH)' --params '$(P)' $(PATHS)
 	$(HTML_BUILD)
@@ -110,8 +193,15 @@ bench: $(VENV_STAMP)
 	  echo "make bench: no benchmarks yet (neither mpdlib/bench.py nor bench/run.py exists)"; \
 	fi
 
+# make sweep [GRID=<file.yml>] [SWEEP="name=[v1,v2] other=v ..."]: the grid of the
+# YAML file GRID (default: the example, notebooks/sweeps/example.yml: study, fixed
+# parameters, grid, seeds, output table), with SWEEP's assignments on top (a list is
+# an axis, replacing the file's axis of that name; a single value fixes the
+# parameter; values parsed like P= of make chapter).  Names and values are validated
+# against the study's schema before anything runs.  See tools/sweep_example.py.
+GRID := notebooks/sweeps/example.yml
 sweep: $(VENV_STAMP)
-	$(PY) tools/sweep_example.py
+	$(PY) tools/sweep_example.py --grid '$(GRID)'$(if $(SWEEP), --set '$(SWEEP)')
 
 # The built book in a real browser: headless Debian Chromium, offline, one page after
 # another from a localhost server (tools/check_html.py).  Installs chromium and

@@ -30,6 +30,9 @@ build-system files that follow from it:
 ``report``
     prints the per-chapter execution times and the path of the HTML index.
 
+:func:`progress_line` is the ``[n/N] <id> (last time 6 s)`` line ``tools/run_chapter.py``
+prints when make starts a chapter (the Makefile writes the plan it numbers from).
+
 Every path can be redirected (``--studies``, ``--book-dir``, ``--build-dir``)
 so tests can work in temporary directories.
 """
@@ -414,6 +417,49 @@ def generate(studies: Path, notebooks_dir: Path, book_dir: Path, build_dir: Path
     write_if_different(book_dir / "_toc.yml", toc_yml(chapters, load_parts(studies, chapters)))
     for p in remove_stale(chapters, book_dir, build_dir):
         print(f"studies: removed stale {os.path.relpath(p, REPO)}")
+
+
+# ---------------------------------------------------------------------------
+# progress
+# ---------------------------------------------------------------------------
+def last_seconds(build_dir: Path, cid: str) -> float | None:
+    """The chapter's last execution time from ``<build-dir>/times/<id>.json``, or None."""
+    try:
+        return float(json.loads((Path(build_dir) / "times" / f"{cid}.json").read_text())["seconds"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
+def progress_line(cid: str, build_dir: Path, progress_dir) -> str | None:
+    """``[n/N] <id> (last time 6 s)`` for a chapter that starts under make, or None outside make.
+
+    ``progress_dir`` (the Makefile passes ``MPDLIB_PROGRESS``) holds ``plan``, the ids of the
+    chapters this make executes, one a line (N), written before they start.  Each chapter appends
+    its id to ``started`` with one ``O_APPEND`` write, atomic also when chapters start at once
+    (``make -j``): its line number there is n, the start order, without a lock.  "last time" is
+    the chapter's ``seconds`` in ``<build-dir>/times/<id>.json`` ("first run" without one).
+    """
+    if not progress_dir:
+        return None
+    progress_dir = Path(progress_dir)
+    try:
+        plan = [line.strip() for line in (progress_dir / "plan").read_text().splitlines() if line.strip()]
+    except OSError:
+        plan = []
+    try:
+        fd = os.open(progress_dir / "started", os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, f"{cid}\n".encode())
+        finally:
+            os.close(fd)
+        started = (progress_dir / "started").read_text().splitlines()
+        n = started.index(cid) + 1
+    except (OSError, ValueError):
+        n = plan.index(cid) + 1 if cid in plan else 1
+    total = max(len(plan), n)
+    seconds = last_seconds(build_dir, cid)
+    last = "first run" if seconds is None else f"last time {seconds:.0f} s" if seconds >= 1 else "last time <1 s"
+    return f"[{n}/{total}] {cid} ({last})"
 
 
 # ---------------------------------------------------------------------------
