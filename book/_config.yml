@@ -74,6 +74,8 @@ sphinx:
   # declared" in the console); back-port of sphinx-doc/sphinx#13402
   local_extensions:
     sphinx_js_dedupe: _ext
+    # the index page's results table, from every chapter's summary box (metrics.summary)
+    results_table: _ext
   extra_extensions:
     - sphinx.ext.mathjax
     - sphinx-mathjax-offline

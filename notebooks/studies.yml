@@ -19,6 +19,7 @@ chapters:
       converge but not exactly, because F_a does not converge, and that the pressure estimates are very close
       to the truth.
     notebook: estimation.md
+    after: [nominal-agr]
     parameters: {system: ors, flow_profile: nominal, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   high-flow-agr:
@@ -28,6 +29,7 @@ chapters:
       only then do all three states, F_a included, converge, because friction is then large against the
       hydrostatic pressure.
     notebook: estimation.md
+    after: [nominal-agr]
     parameters: {system: agr, flow_profile: nominal, flow_scale: 20.0, q_max_lpm: 40000.0, compare: [friction_variants]}
     smoke: {t_end_s: 300.0}
   delayed-agr:
@@ -97,6 +99,7 @@ chapters:
       then estimates only h and ρ_a. "Unfortunately, this friction model does not give the desired improvement
       for the bottom hole pressure estimate at low flows."
     notebook: estimation.md
+    after: [delayed-wellsim-agr]
     parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  friction: piecewise, pwl_breakpoints_lpm: [0.0, 10.0, 80.0, 400.0, 1000.0, 2000.0],
                  friction_init: fit, fric_std_rel: 0.0}
@@ -108,6 +111,7 @@ chapters:
       1250 s and back at 1500 s; the thesis reports large errors in between, because BHP changes fast at low
       flow while the filter runs on p_out alone.
     notebook: estimation.md
+    after: [delayed-wellsim-agr]
     parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: nominal, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_min_flow_lpm: 400.0}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
@@ -117,6 +121,7 @@ chapters:
       Section 7.2.2 (figures 7.9, 7.10): flows never ramped below 800 l/min. The thesis reports better
       pressure estimates even when the flows change rapidly, but h and ρ_a still not accurate.
     notebook: estimation.md
+    after: [delayed-wellsim-agr]
     parameters: {system: agr, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0, compare: [high_flow]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40}
   high-flow-wellsim-ors:
@@ -143,6 +148,7 @@ chapters:
       Section 7.2.3, figure 7.16: BHP absent 1000–1300 s and 2000–2300 s on the higher-flow profile; less
       harmful than the p_out outage of figure 7.15.
     notebook: estimation.md
+    after: [outage-pout-ors]
     parameters: {system: ors, plant: wellsim, design_model: compressible, flow_profile: high_flow, bhp_interval_s: 30.0, bhp_delay_s: 30.0,
                  bhp_outages_s: [[1000.0, 1300.0], [2000.0, 2300.0]], compare: [outage_swap]}
     smoke: {t_end_s: 300.0, wellsim_cells: 40, bhp_outages_s: [[100.0, 150.0]]}
@@ -257,7 +263,10 @@ chapters:
     notebook: claims.md
     parameters: {}
     smoke: {allow_missing: true}
-    after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, delayed-wellsim-agr, piecewise-friction-agr, long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors, friction, identifiability]
+    after: [nominal-agr, high-flow-agr, nominal-ors, delayed-agr, continuous-agr, continuous-ors, delayed-wellsim-agr,
+            delayed-wellsim-ors, piecewise-friction-agr, missing-bhp-agr, high-flow-wellsim-agr, high-flow-wellsim-ors,
+            long-outage-ors, outage-pout-ors, switched-filters-agr, control-tracking-agr, control-connection-ors,
+            friction, identifiability]
 
 # The sidebar's parts, in reading order (thesis order within each); every chapter once. The `chapters:`
 # mapping above keeps the execution order (a chapter's `after:` chapters first).

@@ -4,14 +4,16 @@ import copy
 
 import pytest
 
-from mpdlib.analysis.claims import CLAIMS, MissingInput, evaluate, get, ledger_chapters
+from mpdlib.analysis.claims import (CLAIMS, SETUPS, MissingInput, evaluate, evaluate_page, get, ledger_chapters,
+                                   verdict_word)
 
 
 def fake_metrics():
     """A complete set of metrics with hand-picked numbers (not from a run)."""
     est = {"fqref_err_final_rel": 0.002, "fqref_std_final_bar": 0.03, "fqref_true_final_bar": 6.0,
            "h_err_final_m": 0.1, "rho_err_final_kgm3": -0.1, "bhp_max_steady_bar": 0.1,
-           "bhp_max_below_80lpm_bar": 1.0, "bhp_max_high_flow_bar": 1.0,
+           "bhp_max_below_80lpm_bar": 1.0, "bhp_max_high_flow_bar": 1.0, "bhp_max_low_flow_bar": 1.0,
+           "bhp_rmse_high_flow_bar": 0.2,
            "variants": {"tiny_friction_prior": {"fqref_err_final_rel": -0.07}},
            "variant_labels": {"tiny_friction_prior": "σ₀(friction) = 0.1 %"}}
     ctl = {"runs": {"thesis_steps": {"time_at_pump_limit_s": 100.0},
@@ -38,19 +40,20 @@ def test_ledger_has_at_least_twelve_claims_each_with_a_number():
     rows = evaluate(fake_metrics())
     assert len(rows) >= 12 and len(rows) == len(CLAIMS)
     for r in rows:
-        assert r["verdict"] in ("confirmed", "differs", "contradicted")
+        assert r["outcome"] in ("confirmed", "differs", "contradicted")
+        assert r["verdict"] == verdict_word({v: k for k, v in SETUPS.items()}[r["setup"].split(",")[0]], r["outcome"])
         assert any(ch.isdigit() for ch in r["number"]) and r["why"]
 
 
 def test_verdicts_follow_the_numbers():
     m = fake_metrics()
-    v = {r["claim"]: r["verdict"] for r in evaluate(m)}
+    v = {r["claim"]: r["outcome"] for r in evaluate(m)}
     assert v["F_a does not converge at normal flows"] == "contradicted"
     m["nominal-agr"]["fqref_err_final_rel"] = 0.3
-    v = {r["claim"]: r["verdict"] for r in evaluate(m)}
+    v = {r["claim"]: r["outcome"] for r in evaluate(m)}
     assert v["F_a does not converge at normal flows"] == "confirmed"
     m["outage-pout-ors"]["outage_comparison"]["this_max_bar"] = 0.5
-    v = {r["claim"]: r["verdict"] for r in evaluate(m)}
+    v = {r["claim"]: r["outcome"] for r in evaluate(m)}
     assert v["a p_out outage hurts more than a BHP outage"] == "contradicted"
 
 
@@ -106,7 +109,7 @@ def test_control_claims_read_run_keys_not_display_labels():
         m[c]["run_labels"] = {k: f"renamed run {i}" for i, k in enumerate(m[c]["run_labels"])}
     after = {r["claim"]: r for r in evaluate(m)}
     for text in CONTROL_CLAIMS:
-        assert after[text] == before[text] and after[text]["verdict"] in ("confirmed", "differs", "contradicted")
+        assert after[text] == before[text] and after[text]["outcome"] in ("confirmed", "differs", "contradicted")
     assert "below 400 l/min" in after[CONTROL_CLAIMS[3]]["number"]
 
 
@@ -119,9 +122,9 @@ def test_control_claims_read_run_keys_not_display_labels():
 ])
 def test_control_claims_follow_the_run_keyed_numbers(chapter, run, key, value, claim, verdict):
     m = fake_metrics()
-    assert {r["claim"]: r["verdict"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == "confirmed"
+    assert {r["claim"]: r["outcome"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == "confirmed"
     m[chapter]["runs"][run][key] = value
-    assert {r["claim"]: r["verdict"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == verdict
+    assert {r["claim"]: r["outcome"] for r in evaluate(m)}[CONTROL_CLAIMS[claim]] == verdict
 
 
 def test_a_control_claim_names_the_missing_run_key():
@@ -168,3 +171,45 @@ def test_the_ledger_reads_the_thesis_filter_where_a_chapter_carries_it():
     assert note.startswith("Every verdict rests on the thesis's own filter. {doc}`a` run this book's default filter")
     note = setup_note({**m, "c": {"tuning": "bias"}})
     assert note.startswith("Every other verdict") and note.endswith("{doc}`c` rest on a filter other than the thesis's.")
+
+
+def test_contradicted_is_only_for_direct_evidence():
+    """Against our well an opposite number is "not reproduced in our well"; on the design model, "contradicted"."""
+    assert verdict_word("well", "contradicted") == "not reproduced in our well"
+    assert verdict_word("design", "contradicted") == "contradicted"
+    assert verdict_word("analytic", "confirmed") == "confirmed"
+    with pytest.raises(ValueError, match="setup='wemod'"):
+        verdict_word("wemod", "confirmed")
+    words = {r["verdict"] for r in evaluate(fake_metrics()) if r["setup"].startswith(SETUPS["well"])}
+    assert words and all("our well" in w for w in words)
+    for c in CLAIMS:
+        assert c.setup in SETUPS and c.pages, c.text
+
+
+def test_a_page_judges_its_own_claims_with_its_fresh_metrics(tmp_path):
+    """evaluate_page reads the page's own metrics from memory and the other chapters' from their files."""
+    import json
+    m = fake_metrics()
+    rows = evaluate_page("missing-bhp-agr", m["missing-bhp-agr"], tmp_path)       # delayed-wellsim-agr not run
+    assert [r["verdict"] for r in rows] == ["missing"] and "delayed-wellsim-agr" in rows[0]["number"]
+    (tmp_path / "delayed-wellsim-agr.metrics.json").write_text(json.dumps({"metrics": m["delayed-wellsim-agr"]}))
+    own = dict(m["missing-bhp-agr"], bhp_max_low_flow_bar=3.0)                     # 3× the run with BHP
+    rows = evaluate_page("missing-bhp-agr", own, tmp_path)
+    assert rows[0]["outcome"] == "confirmed" and rows[0]["verdict"] == "reproduced in our well"
+    assert "3.00 bar without BHP" in rows[0]["number"]
+    assert evaluate_page("a-chapter-of-my-own", {}, tmp_path) == []
+    # a claim with two pages is judged on both
+    assert [r["claim"] for r in evaluate_page("outage-bhp-ors", {}, tmp_path)] == \
+        ["a p_out outage hurts more than a BHP outage"]
+
+
+def test_every_page_of_a_claim_runs_after_the_chapters_it_reads():
+    from pathlib import Path
+
+    import yaml
+    studies = yaml.safe_load((Path(__file__).resolve().parent.parent / "notebooks" / "studies.yml").read_text())
+    ch = studies["chapters"]
+    for c in CLAIMS:
+        for page in c.pages:
+            others = set(c.chapters) - {page}
+            assert others <= set(ch[page].get("after", [])), (page, sorted(others))

@@ -34,7 +34,7 @@ def test_flow_levels_per_level_inside_the_first_bhp_outage():
     assert [r[:2] for r in rows] == [[150.0, 100], [400.0, 200], [1200.0, 100]]
     assert rows[1][2] == pytest.approx(3.0)
     text = page.flow_levels_text(m, rows)
-    assert "8.00 bar below 400 l/min and 1.00 bar at 800 l/min" in text and "**confirmed**" in text
+    assert "8.00 bar below 400 l/min and 1.00 bar at 800 l/min" in text and "**reproduced in our well**" in text
 
 
 def test_outage_swap_runs_the_same_windows_on_the_other_sensor():

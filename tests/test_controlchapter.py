@@ -37,6 +37,7 @@ class Fake:
 
 def fake_metrics(i, connection=False):
     m = {k: float(10 * i + j + 1) for j, (k, _, _) in enumerate(kp.KPIS)}
+    m["duration_s"] = 1000.0 + 10 * i          # longer than every time KPI: the times must add up to the run
     m["fraction_outside_2p5_bar"] = m["time_outside_2p5_bar_s"] / m["duration_s"]
     if connection:
         m["max_abs_dev_after_ramp_up_bar"] = 11.0 + i
@@ -256,7 +257,7 @@ def test_the_findings_follow_the_numbers():
          "estimated": dict(iae_bar_s=150.0, time_outside_5_bar_s=40.0, max_abs_dev_bar=8.0, est_max_bar=2.0),
          "estimated_gated": dict(iae_bar_s=120.0, max_abs_dev_bar=8.0, est_max_bar=3.0),
          "thesis_steps": dict(time_at_pump_limit_s=0.0, duration_s=900.0)}
-    assert kp.saturation(m) == {"limit_s": 0.0, "duration_s": 900.0, "seen": False}
+    assert kp.saturation(m) == {"limit_s": 0.0, "fraction": 0.0, "duration_s": 900.0, "seen": False}
     assert kp.tracking(m)["iae_ratio"] == 1.5 and kp.tracking(m)["outside_5_estimated_s"] == 40.0
     assert kp.ramp_up(m) == {"max_dev_bar": 10.0, "above_thesis": False}     # "more than 10 bar"
     g = kp.gated(m)
@@ -312,9 +313,9 @@ def test_the_summary_reads_every_chapter_and_orders_its_claims(tmp_path):
     claims = cs.claims(docs)
     texts = [c[0] for c in claims]
     assert texts[0].startswith("more than 10 bar") and texts[1].startswith("with BHP missing")   # ORS only
-    assert texts[2].endswith("(AGR)") and texts[3] == "the pumps saturate (AGR tracking)"
+    assert texts[2].endswith("(AGR; 8.1, 8.2)") and texts[3] == "the pumps saturate (AGR tracking; 8, 9.1)"
     assert texts[4].startswith("beyond the thesis: followable reference") and texts[4].endswith("(AGR)")
-    assert texts[5].endswith("(ORS)") and texts[6] == "the pumps saturate (ORS tracking)"
+    assert texts[5].endswith("(ORS; 8.1, 8.2)") and texts[6] == "the pumps saturate (ORS tracking; 8, 9.1)"
     assert [t[-5:] for t in texts[8:10]] == ["(ORS)", "(AGR)"] and texts[8].startswith("beyond the thesis: planned")
     assert texts[10:] == [f"beyond the thesis: friction feed-forward on the connection ({x})"
                           for x in ("thesis's PI, measured BHP", "thesis's PI, estimated BHP",
@@ -334,17 +335,18 @@ def test_the_summary_claims_do_not_depend_on_the_display_labels(tmp_path):
 def test_the_summary_verdicts_follow_the_numbers(tmp_path):
     docs = summary_docs(tmp_path)
     runs = docs["control-tracking-agr"]["metrics"]["runs"]
-    claim = "on estimated BHP tracking is slower but close to measured BHP (AGR)"
+    claim = "on estimated BHP tracking is slower but close to measured BHP (AGR; 8.1, 8.2)"
     runs["estimated"]["iae_bar_s"] = 2.4 * runs["measured"]["iae_bar_s"]       # slower ...
     runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"] + 0.4   # ... but close
     runs["thesis_steps"]["time_at_pump_limit_s"] = 0.0
     v = {c[0]: c[2] for c in cs.claims(docs)}
-    assert v[claim] == "confirmed" and v["the pumps saturate (AGR tracking)"] == "not seen"
+    assert v[claim] == "reproduced in our well" and v["the pumps saturate (AGR tracking; 8, 9.1)"] == \
+        "not reproduced in our well"
     runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"] + 0.6   # not close
-    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "differs"
+    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "partly reproduced in our well"
     runs["estimated"]["max_abs_dev_bar"] = runs["measured"]["max_abs_dev_bar"]
     runs["estimated"]["iae_bar_s"] = 0.9 * runs["measured"]["iae_bar_s"]       # not slower
-    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "differs"
+    assert {c[0]: c[2] for c in cs.claims(docs)}[claim] == "partly reproduced in our well"
 
 
 def test_the_summary_refuses_unknown_or_repeated_chapters_and_names_a_missing_file(tmp_path):

@@ -158,7 +158,7 @@ def test_fusion_table():
     assert len(lines) == 2 + 3
     assert lines[0].startswith("| fusion | BHP RMSE [bar] |")
     assert "nan" not in md.lower() and "—" in md                  # the ramp-down column has no number here
-    assert "| `pseudo` | 1.23e+04 |" in md                        # 3 significant digits
+    assert "| `pseudo` | 12300 |" in md                           # 3 significant digits, no exponent
     assert "| 0.0123 |" in md and "| 0.11 |" in md
     assert lines[2].endswith("| 2 of 4 |") and lines[3].endswith("| 4 of 4 |") and lines[4].endswith("| 3 of 4 |")
 
@@ -179,5 +179,6 @@ def test_fusion_text_every_number_from_the_results():
     tie = fusion_text({"rollback": HAND["fresh"], "fresh": HAND["fresh"]}, "wellsim")
     assert tie.startswith("Against the high-fidelity well, `rollback` and `fresh` match equally")
     assert "consistent filter" not in tie
+    assert "the thesis's own filter" in text and "the thesis's own filter" in tie     # whose runs these are
     with pytest.raises(ValueError, match=r"plant = 'rig' is not allowed"):
         fusion_text(HAND, "rig")

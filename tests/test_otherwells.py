@@ -45,7 +45,8 @@ def test_the_answer_follows_the_numbers():
     assert A["spearman_share_vs_crlb"] == pytest.approx(-1.0) == A["spearman_share_vs_friction_err"]
     assert A["converged_wellsim"] == ["c (AGR)"] and len(A["converged_design"]) == 3
     text = page.answer_text(A, rows)
-    assert "falls" in text and "comes closer" in text and "grows" in text and "from 0.20 to 0.80 bar" in text
+    assert "falls" in text and "comes closer" in text and "grows" in text
+    assert "0.20 bar on a (AGR) (the smallest share) and 0.80 bar on c (AGR) (the largest)" in text   # which well
     assert [r[0] for r in page.table_rows(rows[::-1])] == ["a (AGR)", "b (AGR)", "c (AGR)"]
 
 

@@ -58,11 +58,13 @@ def test_identifiability_rows_by_hand():
 
 
 def test_low_flow_verdict_has_a_band_around_its_threshold():
-    from mpdlib.report.estimationpage import low_flow_verdict
-    assert low_flow_verdict(2.6, 1.0).startswith("**confirmed**, the low-flow error is the larger by 2.6×")
-    assert low_flow_verdict(1.4, 1.0).startswith("**not confirmed**")
+    """The one low-flow rule (mpdlib.analysis.claims): reproduced above 2.5×, not below 1.5×, partly between."""
+    from mpdlib.analysis.claims import _low_flow_in
+    ev = _low_flow_in("x")
+    word = lambda r: ev({"x": {"bhp_max_below_80lpm_bar": r, "bhp_max_high_flow_bar": 1.0}})[1]  # noqa: E731
+    assert word(2.6) == "confirmed" and word(1.4) == "contradicted"
     for r in (1.6, 2.0, 2.05, 2.4):          # the ratios on both sides of 2 that flipped with the laminar law
-        assert low_flow_verdict(r, 1.0).startswith("**partly confirmed**: the low-flow error is")
+        assert word(r) == "differs"
 
 
 def test_pump_stop_page_tables_and_metrics_follow_the_study():

@@ -106,6 +106,7 @@ class Server:
         self.httpd.daemon_threads = True
         self.httpd.lock = threading.Lock()
         self.httpd.log = []
+        self.directory = Path(directory)
         self.port = self.httpd.server_address[1]
         self.base = f"http://127.0.0.1:{self.port}/"
         self.thread = threading.Thread(target=self.httpd.serve_forever, daemon=True)
@@ -154,6 +155,11 @@ def parse_static(path: Path) -> _Ids:
     p = _Ids()
     p.feed(path.read_text(encoding="utf-8", errors="replace"))
     return p
+
+
+def is_chapter(html_dir: Path, page: str) -> bool:
+    """A chapter page: one built from an executed notebook (``<book>/<id>.ipynb`` beside ``_build/html``)."""
+    return (Path(html_dir).parent.parent / (Path(page).stem + ".ipynb")).is_file()
 
 
 def find_pages(html_dir: Path) -> list[str]:
@@ -246,6 +252,12 @@ r.images = Array.from(document.images).map((i) => ({
   src: i.currentSrc || i.src || i.getAttribute('src') || '', complete: i.complete,
   w: i.naturalWidth, h: i.naturalHeight, alt: i.getAttribute('alt') || ''}));
 r.text = (document.querySelector('main') || document.body).innerText;
+// the chapter summary box: present, and before any figure, image or section heading of the article
+const art = document.querySelector('article') || document.querySelector('main') || document.body;
+const box = art.querySelector('.chapter-summary');
+const before = (sel) => { const e = art.querySelector(sel);
+  return !e || !!(box.compareDocumentPosition(e) & Node.DOCUMENT_POSITION_FOLLOWING); };
+r.summary = !box ? 'missing' : (!before('figure, img') ? 'after a figure' : (!before('h2') ? 'after a section' : 'first'));
 r.mjx = document.querySelectorAll('mjx-container').length;
 r.mathjax_loaded = !!(window.MathJax && window.MathJax.startup);
 r.math = Array.from(document.querySelectorAll('span.math, div.math')).filter((e) => !e.closest('pre'));
@@ -472,6 +484,9 @@ def check_page(br: Browser, server: Server, page: str, rep: Report, args) -> dic
                            f"{img['src']}")
         if re.fullmatch(r"[0-9a-f]{32,}(\.\w+)?", img["alt"].strip()):
             rep.fail(page, f"image alt text is a hash, not a description: {img['alt'][:20]}... ({img['src']})")
+    # every chapter (a page executed from a notebook) leads with its summary box
+    if is_chapter(server.directory, page) and info.get("summary") != "first":
+        rep.fail(page, f"chapter-summary box {info.get('summary')}: every chapter page must begin with it")
     # values a reader cannot use: Python's "nan" where a number belongs
     for m in re.finditer(r"(?<![\w.])nan(?!\w)", info["text"]):
         rep.fail(page, f"'nan' shown: ...{info['text'][max(0, m.start() - 60):m.end() + 20]!r}...")

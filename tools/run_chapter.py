@@ -389,7 +389,7 @@ def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, s
     shown = {k: v for k, v in params.items() if k not in RESERVED}
     lines = [
         ":::{admonition} Provenance",
-        ":class: tip",
+        ":class: tip, dropdown",
         f"- **chapter** `{cid}`, notebook `notebooks/{source.name}`, executed "
         f"{_dt.datetime.now().strftime('%Y-%m-%d %H:%M:%S')} in {seconds:.1f} s",
         "- **parameters** " + ("from the studies entry" if not overrides else
@@ -408,15 +408,104 @@ def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, s
     return "\n".join(lines)
 
 
+SUMMARY_CLASS = "chapter-summary"   # mpdlib.report.summary.SUMMARY_CLASS: the box that leads every chapter
+
+
+SUMMARY_GLUE = "{glue} chapter_summary"   # mpdlib.report.summary.PASTE: a box glued at the chapter's end
+
+
+def _shows_summary(cell) -> bool:
+    """Whether a cell shows the chapter's summary box: a code cell's output, or the markdown that pastes it."""
+    if cell.cell_type == "markdown":
+        return SUMMARY_GLUE in cell.source
+    return cell.cell_type == "code" and any(
+        SUMMARY_CLASS in "".join(o.get("data", {}).get("text/html", "")) for o in cell.get("outputs", []))
+
+
 def add_provenance(path: Path, text: str) -> None:
-    """Insert the provenance box after the chapter's title cell."""
+    """Insert the provenance box after the chapter's summary box, or after its title cell when there is none."""
     import nbformat
 
     nb = nbformat.read(str(path), as_version=4)
     cell = nbformat.v4.new_markdown_cell(text)
     first = next((i for i, c in enumerate(nb.cells) if c.cell_type == "markdown"), -1)
-    nb.cells.insert(first + 1, cell)
+    summary = next((i for i, c in enumerate(nb.cells) if i >= first and _shows_summary(c)), first)
+    nb.cells.insert(summary + 1, cell)
     nbformat.write(nb, str(path))
+
+
+def override_title(title: str, overrides: dict, shown: int = 3) -> str:
+    """The page title of a rerun: the studies title, then the overrides (at most ``shown`` of them named).
+
+    >>> override_title("AGR, BHP every 30 s", {"bhp_interval_s": 20.0})
+    'AGR, BHP every 30 s (rerun with bhp_interval_s = 20.0)'
+    """
+    if not overrides:
+        return title
+    def short(v):
+        r = repr(v)
+        return r if len(r) <= 30 else r[:27] + "..."
+    named = [f"{k} = {short(v)}" for k, v in list(overrides.items())[:shown]]
+    more = len(overrides) - shown
+    return f"{title} (rerun with {', '.join(named)}" + (f" and {more} more" if more > 0 else "") + ")"
+
+
+HEADING = re.compile(r"^#{1,6} \S", re.M)
+
+
+def promote_headings(path: Path) -> int:
+    """Make the headings a chapter's code prints (Markdown outputs of ``remove-input`` cells) real sections.
+
+    A heading inside an output is rendered, but it is no section: it has no number and is missing from the page
+    contents. Each such output is split at its heading lines; each heading becomes a markdown cell, and the
+    outputs after it move to a copy of the code cell (no source, the same tags), so the page reads as before.
+    Cells with figure metadata are left alone. Returns the number of headings promoted.
+    """
+    import copy
+
+    import nbformat
+    from nbformat.corpus.words import generate_corpus_id
+
+    nb = nbformat.read(str(path), as_version=4)
+    out, n = [], 0
+    for cell in nb.cells:
+        tags = cell.get("metadata", {}).get("tags", [])
+        if (cell.cell_type != "code" or "remove-input" not in tags or "mystnb" in cell.get("metadata", {})
+                or not any(HEADING.search(o.get("data", {}).get("text/markdown", "")) for o in cell.outputs)):
+            out.append(cell)
+            continue
+        parts = [(None, [])]                      # (heading, outputs)
+        for o in cell.outputs:
+            text = o.get("data", {}).get("text/markdown")
+            if text is None or not HEADING.search(text):
+                parts[-1][1].append(o)
+                continue
+            starts = [m.start() for m in HEADING.finditer(text)]
+            chunks = [text[:starts[0]]] + [text[a:b] for a, b in zip(starts, starts[1:] + [len(text)])]
+            for i, chunk in enumerate(chunks):
+                if i:
+                    head, _, rest = chunk.partition("\n")
+                    parts.append((head.strip(), []))
+                    n += 1
+                    chunk = rest
+                if chunk.strip():
+                    piece = copy.deepcopy(o)
+                    piece["data"] = {"text/markdown": chunk.strip("\n")}
+                    parts[-1][1].append(piece)
+        for i, (head, outputs) in enumerate(parts):
+            if head is not None:
+                out.append(nbformat.v4.new_markdown_cell(head))
+            if outputs or i == 0:
+                c = copy.deepcopy(cell)
+                c.outputs = outputs
+                if i:
+                    c.source = ""
+                    c["id"] = generate_corpus_id()
+                out.append(c)
+    if n:
+        nb.cells = out
+        nbformat.write(nb, str(path))
+    return n
 
 
 def hide_injected_cell(path: Path) -> None:
@@ -507,7 +596,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     params["out_dir"] = str(book_dir)
     if "thesis_text" in allowed:  # the chapter's account of the thesis, from its studies entry
         params["thesis_text"] = entry.get("thesis", "")
-    retitle(nb, entry["title"])
+    retitle(nb, override_title(entry["title"], overrides))
     namespace_labels(nb, cid)
 
     target = book_dir / f"{cid}.ipynb"
@@ -519,6 +608,9 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     add_figure_cell(nb)
     add_alt_text(nb)
     shown = " ".join(f"{k}={v!r}" for k, v in params.items() if k not in ("out_dir", "thesis_text"))
+    progress = S.progress_line(cid, build_dir, os.environ.get("MPDLIB_PROGRESS"))  # under make: [n/N] ...
+    if progress:
+        print(progress, flush=True)
     print(f"run_chapter: {cid}: {source.name} [{shown}]", flush=True)
 
     t0 = time.perf_counter()
@@ -546,6 +638,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     # must not see it newer than the notebook, nor a notebook without its deps
     S.write_if_different(deps, S.deps_mk(cid, book_dir, imported_files(cid, record)))
     record.unlink(missing_ok=True)
+    promote_headings(tmp)
     hide_injected_cell(tmp)
     remove_deps_cell(tmp)
     seed = params.get("seed", allowed.get("seed"))  # the studies value, else the notebook's default

@@ -6,15 +6,25 @@ as written by the chapters) and returns our number, a verdict and one sentence
 of why. Nothing here is typed in: a claim whose input is missing raises
 :class:`MissingInput`, so the ledger can never show a stale or invented number.
 
-Verdicts: ``confirmed`` (our number says the same), ``differs`` (same direction,
-clearly different size or condition), ``contradicted`` (our number says the
-opposite).
+Each claim rests on one set-up (:data:`SETUPS`): the thesis's own design model
+(a faithful re-run), our high-fidelity well (our stand-in for WeMod, whose yield
+stress, geotherm and smoothing are our own choices), or an analytic result (the
+Cramér–Rao bound). An evaluator returns an outcome, ``confirmed`` (our number says
+the same), ``differs`` (same direction, clearly different size or condition) or
+``contradicted`` (our number says the opposite), and :func:`verdict_word` words it
+for its set-up: "contradicted" only where the evidence is direct (the design model
+or a bound); against our well the words are "reproduced in our well", "partly
+reproduced in our well" and "not reproduced in our well".
+
+A claim is judged on the pages it names (``pages``, by default its first chapter):
+:func:`evaluate_page` evaluates a page's claims with that chapter's own fresh
+metrics, for the page's summary box, and :func:`evaluate` all of them for the ledger.
 """
 
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from mpdlib.studies.schema import Schema, param
 
@@ -27,14 +37,48 @@ class MissingInput(KeyError):
     """A metric a claim needs is not in the chapters' metrics files."""
 
 
+SETUPS = {"design": "the design model", "well": "our high-fidelity well", "analytic": "an analytic bound"}
+"""The set-ups a verdict can rest on, as the pages name them."""
+
+OUTCOMES = ("confirmed", "differs", "contradicted")
+
+_WORDS = {"design": dict(zip(OUTCOMES, OUTCOMES)), "analytic": dict(zip(OUTCOMES, OUTCOMES)),
+          "well": dict(zip(OUTCOMES, ("reproduced in our well", "partly reproduced in our well",
+                                      "not reproduced in our well")))}
+
+
+def verdict_word(setup, outcome):
+    """The verdict of an ``outcome`` (one of :data:`OUTCOMES`) on ``setup`` (a key of :data:`SETUPS`).
+
+    >>> verdict_word("well", "contradicted")
+    'not reproduced in our well'
+    """
+    if setup not in _WORDS:
+        raise ValueError(f"setup={setup!r}: must be one of {sorted(_WORDS)}")
+    if outcome not in OUTCOMES:
+        raise ValueError(f"outcome={outcome!r}: must be one of {OUTCOMES}")
+    return _WORDS[setup][outcome]
+
+
 @dataclass(frozen=True)
 class Claim:
-    """One thesis claim: section, one-line text, the chapters it reads and its evaluator."""
+    """One thesis claim: section, one-line text, the chapters it reads, its evaluator, set-up and pages.
+
+    ``pages`` are the chapters whose summary box judges the claim (default: the first of ``chapters``).
+    """
 
     section: str
     text: str
     chapters: tuple
-    evaluate: object  # callable(dict chapter -> metrics) -> (number, verdict, why)
+    evaluate: object  # callable(dict chapter -> metrics) -> (number, outcome, why)
+    setup: str = "well"
+    pages: tuple = field(default=())
+
+    def __post_init__(self):
+        if self.setup not in SETUPS:
+            raise ValueError(f"claim {self.text!r}: setup={self.setup!r} must be one of {sorted(SETUPS)}")
+        if not self.pages:
+            object.__setattr__(self, "pages", self.chapters[:1])
 
 
 def get(metrics, chapter, *path):
@@ -113,19 +157,84 @@ def _delayed_steady(m):
             "sample at its own time.")
 
 
-def _low_flow(m):
-    lo = get(m, "delayed-wellsim-agr", "bhp_max_below_80lpm_bar")
-    hi = get(m, "delayed-wellsim-agr", "bhp_max_high_flow_bar")
-    r = lo / hi
-    if r > 1.25 * LOW_FLOW_LARGE:
-        verdict, why = "confirmed", "The linear friction through zero misses the yield-stress friction most at low flow."
-    elif r < 0.75 * LOW_FLOW_LARGE:
-        verdict, why = "contradicted", ("The linear friction is wrong at low flow, but p_out every second lets h and "
-                                        f"ρ_a absorb most of it; the low-flow error is only {r:.1f}× the high-flow one.")
-    else:
-        verdict, why = "differs", (f"The low-flow error is {r:.1f}× the high-flow one, close to the "
-                                   f"{LOW_FLOW_LARGE:g}× called large: it rests on the well's low-flow friction law.")
-    return (f"max BHP error {lo:.2f} bar below 80 l/min against {hi:.2f} bar at ≥ 400 l/min", verdict, why)
+def _low_flow_in(chapter):
+    """The low-flow claim judged on ``chapter``: max BHP error below 80 l/min against that at ≥ 400 l/min."""
+    def low_flow(m):
+        lo = get(m, chapter, "bhp_max_below_80lpm_bar")
+        hi = get(m, chapter, "bhp_max_high_flow_bar")
+        r = lo / hi
+        if r > 1.25 * LOW_FLOW_LARGE:
+            verdict, why = "confirmed", ("The linear friction through zero misses the yield-stress friction most at "
+                                         f"low flow: the low-flow error is {r:.1f}× the high-flow one.")
+        elif r < 0.75 * LOW_FLOW_LARGE:
+            verdict, why = "contradicted", ("The linear friction is wrong at low flow, but p_out every second lets h "
+                                            f"and ρ_a absorb most of it; the low-flow error is only {r:.1f}× the "
+                                            "high-flow one.")
+        else:
+            verdict, why = "differs", (f"The low-flow error is {r:.1f}× the high-flow one, close to the "
+                                       f"{LOW_FLOW_LARGE:g}× called large: it rests on the well's low-flow friction law.")
+        return (f"max BHP error {lo:.2f} bar below 80 l/min against {hi:.2f} bar at ≥ 400 l/min", verdict, why)
+    return low_flow
+
+
+_low_flow = _low_flow_in("delayed-wellsim-agr")
+
+
+STATES_CONVERGED_M, STATES_CONVERGED_KGM3, PRESSURES_CLOSE_BAR = 0.5, 0.5, 0.5
+"""Converged states: final |h error| and |ρ_a error| below these; close pressures: BHP RMSE at ≥ 400 l/min below."""
+
+
+def _states_vs_pressures_in(chapter):
+    """Thesis 7.1: against the well the states do not converge, yet the pressure estimates stay close."""
+    def states_vs_pressures(m):
+        h, r = get(m, chapter, "h_err_final_m"), get(m, chapter, "rho_err_final_kgm3")
+        rm = get(m, chapter, "bhp_rmse_high_flow_bar")
+        off = abs(h) > STATES_CONVERGED_M or abs(r) > STATES_CONVERGED_KGM3
+        close = rm < PRESSURES_CLOSE_BAR
+        outcome = "confirmed" if off and close else "differs" if off or close else "contradicted"
+        why = ("The filter's model is not the well (friction law, compressibility, temperature): h and ρ_a absorb the "
+               "difference so that both pressures fit." if off and close else
+               f"States off by more than {STATES_CONVERGED_M:g} m / {STATES_CONVERGED_KGM3:g} kg/m³: {off}; BHP RMSE "
+               f"below {PRESSURES_CLOSE_BAR:g} bar: {close}.")
+        return (f"final errors h {h:+.1f} m, ρ_a {r:+.1f} kg/m³; BHP RMSE at ≥ 400 l/min {rm:.2f} bar", outcome, why)
+    return states_vs_pressures
+
+
+def _missing_low_flow(m):
+    gap = get(m, "missing-bhp-agr", "bhp_max_low_flow_bar")
+    ref = get(m, "delayed-wellsim-agr", "bhp_max_low_flow_bar")
+    r = gap / ref
+    outcome = "confirmed" if r > LOW_FLOW_LARGE else "differs" if r > 1.25 else "contradicted"
+    return (f"max BHP error below 400 l/min {gap:.2f} bar without BHP there, {ref:.2f} bar with it ({r:.1f}×)",
+            outcome, f"Errors {LOW_FLOW_LARGE:g}× those with BHP count as large. " + (
+                "Without BHP the friction error at low flow goes straight into the estimate." if outcome == "confirmed"
+                else "p_out every second and the exact level balance carry the estimate through the gap; what "
+                     "remains is the friction error at low flow."))
+
+
+def _higher_flow_better(m):
+    hf = get(m, "high-flow-wellsim-agr", "bhp_max_high_flow_bar")   # the profile never goes below 800 l/min
+    no = max(get(m, "delayed-wellsim-agr", "bhp_max_high_flow_bar"),
+             get(m, "delayed-wellsim-agr", "bhp_max_low_flow_bar"))
+    outcome = "confirmed" if hf < 0.75 * no else "differs" if hf < no else "contradicted"
+    return (f"largest BHP error after the first 300 s: {hf:.2f} bar on the higher-flow profile, {no:.2f} bar on the "
+            f"nominal one", outcome,
+            "Staying above 800 l/min avoids the low-flow friction error." if outcome != "contradicted" else
+            "The higher-flow profile avoids low flow, but each of its many fast flow changes moves the friction "
+            "error, and the largest error is no smaller.")
+
+
+NOT_SIGNIFICANT_RMSE_BAR, NOT_SIGNIFICANT_MAX_BAR = 1.0, 2.5
+"""A BHP error is "not significant" with RMSE below 1 bar and every error inside the ±2.5 bar window."""
+
+
+def _ors_high_flow(m):
+    rm = get(m, "high-flow-wellsim-ors", "bhp_rmse_high_flow_bar")
+    mx = get(m, "high-flow-wellsim-ors", "bhp_max_high_flow_bar")
+    ok = rm < NOT_SIGNIFICANT_RMSE_BAR and mx < NOT_SIGNIFICANT_MAX_BAR
+    return (f"BHP error after the first 300 s: RMSE {rm:.2f} bar, max {mx:.2f} bar", "confirmed" if ok else "differs",
+            f"Not significant means an RMSE below {NOT_SIGNIFICANT_RMSE_BAR:g} bar and no error outside the "
+            f"±{NOT_SIGNIFICANT_MAX_BAR:g} bar window." + ("" if ok else " This run exceeds that."))
 
 
 def _pwl(m):
@@ -228,20 +337,36 @@ def _pwl_fit(m):
 
 
 CLAIMS = (
-    Claim("6.1, 9.1", "F_a does not converge at normal flows", ("nominal-agr",), _fa_normal),
-    Claim("6.2, 9.1", "F_a converges only at unphysically high flow", ("high-flow-agr", "nominal-agr"), _fa_high),
+    Claim("6.1, 9.1", "F_a does not converge at normal flows", ("nominal-agr",), _fa_normal, "design"),
+    Claim("6.2, 9.1", "F_a converges only at unphysically high flow", ("high-flow-agr", "nominal-agr"), _fa_high,
+          "design"),
     Claim("6.1, 9.1", "the friction factor is not excited at normal flows (friction marginal against hydrostatics)",
-          ("identifiability",), _excitation),
-    Claim("6.1, 6.3", "h and ρ_a converge against the design model", ("nominal-agr", "nominal-ors"), _h_rho),
-    Claim("6.4", "BHP error is zero at steady flow with delayed BHP (design model)", ("delayed-agr",), _delayed_steady),
+          ("identifiability",), _excitation, "analytic"),
+    Claim("6.1, 6.3", "h and ρ_a converge against the design model", ("nominal-agr", "nominal-ors"), _h_rho,
+          "design", ("nominal-ors",)),
+    Claim("6.4", "BHP error is zero at steady flow with delayed BHP (design model)", ("delayed-agr",), _delayed_steady,
+          "design"),
+    Claim("7.1, figs 7.1-7.2", "AGR: the states do not converge, yet the pressure estimates stay close",
+          ("continuous-agr",), _states_vs_pressures_in("continuous-agr")),
+    Claim("7.1, figs 7.3-7.4", "ORS: the states do not converge, yet the pressure estimates stay close",
+          ("continuous-ors",), _states_vs_pressures_in("continuous-ors")),
     Claim("7.2.1", "large BHP errors below about 80 l/min from the linear friction", ("delayed-wellsim-agr",), _low_flow),
+    Claim("7.2.3, figs 7.11-7.12", "ORS: the BHP error is large at low flows", ("delayed-wellsim-ors",),
+          _low_flow_in("delayed-wellsim-ors")),
     Claim("7.2.1, fig 7.7", "piecewise-linear friction does not fix low flow",
           ("piecewise-friction-agr", "delayed-wellsim-agr"), _pwl),
+    Claim("7.2.1, fig 7.8", "large BHP errors while BHP is absent at low flow",
+          ("missing-bhp-agr", "delayed-wellsim-agr"), _missing_low_flow),
+    Claim("7.2.2, figs 7.9-7.10", "better pressure estimates on the higher-flow profile",
+          ("high-flow-wellsim-agr", "delayed-wellsim-agr"), _higher_flow_better),
+    Claim("7.2.3, figs 7.13-7.14", "ORS: on the higher-flow profile the BHP error is not significant",
+          ("high-flow-wellsim-ors",), _ors_high_flow),
     Claim("7.2.3, fig 7.17", "BHP estimate within 4 bar at high flow through a long BHP outage",
           ("long-outage-ors",), _high_flow_outage),
     Claim("7.2.3, fig 7.17", "about 10 bar of BHP error at low flow in a long BHP outage", ("long-outage-ors",),
           _low_flow_outage),
-    Claim("7.2.3, figs 7.15-7.16", "a p_out outage hurts more than a BHP outage", ("outage-pout-ors",), _pout_vs_bhp),
+    Claim("7.2.3, figs 7.15-7.16", "a p_out outage hurts more than a BHP outage", ("outage-pout-ors",), _pout_vs_bhp,
+          pages=("outage-pout-ors", "outage-bhp-ors")),
     Claim("7.3", "switched filters do not make friction converge", ("switched-filters-agr",), _switched),
     Claim("8, 9.1", "the PI controller saturates the pumps", ("control-tracking-agr",), _saturate),
     Claim("8.2", "more than 10 bar of deviation when the main pump ramps back up after a connection",
@@ -288,13 +413,52 @@ def evaluate(metrics, allow_missing=False):
     rows = []
     for c in CLAIMS:
         try:
-            number, verdict, why = c.evaluate(metrics)
+            rows.append(_row(c, metrics))
         except MissingInput as exc:
             if not allow_missing:
                 raise MissingInput(f"claim {c.text!r} ({c.section}): {exc.args[0]}") from None
-            number, verdict, why = str(exc.args[0]), "missing", "input missing in this (smoke) build"
-        rows.append({"section": c.section, "claim": c.text, "chapters": list(c.chapters), "number": number,
-                     "verdict": verdict, "why": why})
+            rows.append(_row(c, metrics, missing=str(exc.args[0])))
+    return rows
+
+
+def _row(claim, metrics, missing=None):
+    """One ledger row; ``missing`` (the reason) gives a row with verdict ``"missing"`` instead of evaluating."""
+    if missing is None:
+        number, outcome, why = claim.evaluate(metrics)
+        verdict = verdict_word(claim.setup, outcome)
+    else:
+        number, outcome, verdict, why = missing, "missing", "missing", "input missing in this build"
+    setup = SETUPS[claim.setup]
+    if "thesis_filter" in (metrics.get(claim.chapters[0]) or {}):   # judged on the thesis's filter, see get()
+        setup += ", the thesis's filter"
+    return {"section": claim.section, "claim": claim.text, "chapters": list(claim.chapters),
+            "pages": list(claim.pages), "setup": setup, "number": number, "outcome": outcome,
+            "verdict": verdict, "why": why}
+
+
+def page_claims(chapter):
+    """The claims whose summary box is on ``chapter``'s page, in ledger order."""
+    return [c for c in CLAIMS if chapter in c.pages]
+
+
+def evaluate_page(chapter, own_metrics, book_dir):
+    """The ledger rows of ``chapter``'s own claims, judged on its fresh metrics (``own_metrics``, not yet written).
+
+    The other chapters a claim reads come from their metrics files in ``book_dir`` (the studies file runs them
+    first, ``after:``). A claim whose input is missing gets a row with verdict ``"missing"`` that says which,
+    so a page run on its own, or with overrides that drop a metric, still shows its summary.
+    """
+    from mpdlib.report.metricsjson import clean
+    claims = page_claims(chapter)
+    others = sorted({x for c in claims for x in c.chapters} - {chapter})
+    metrics = load_metrics(book_dir, others)
+    metrics[chapter] = clean(own_metrics)
+    rows = []
+    for c in claims:
+        try:
+            rows.append(_row(c, metrics))
+        except MissingInput as exc:
+            rows.append(_row(c, metrics, missing=str(exc.args[0])))
     return rows
 
 

@@ -66,11 +66,30 @@ def kpi_table(metrics, labels, scenario):
     return ["run"] + [h for _, h in cols], [[labels[k]] + [m[c] for c, _ in cols] for k, m in metrics.items()]
 
 
+def share(metrics_run, key):
+    """``(seconds, fraction of the run)`` of a time KPI of one run (``time_at_pump_limit_s``,
+    ``time_outside_2p5_bar_s``, ...).
+
+    Both come from the same samples: each KPI time counts the run's samples times the sample time, as
+    ``duration_s`` does, so the fraction never exceeds 1 and the page never states more seconds than the run has.
+
+    Raises
+    ------
+    ValueError
+        If the KPI exceeds the run's duration (the two would not add up on a page).
+    """
+    t, d = float(metrics_run[key]), float(metrics_run["duration_s"])
+    if not 0.0 <= t <= d * (1 + 1e-12):
+        raise ValueError(f"{key} = {t:g} s is out of range; allowed range [0, duration_s = {d:g}] s")
+    return t, (t / d if d > 0 else 0.0)
+
+
 def saturation(metrics):
-    """Time at a pump limit of the thesis's staircase (``thesis_steps``), s, of its length, and whether the pumps
-    saturated at all."""
+    """Time at a pump limit of the thesis's staircase (``thesis_steps``): seconds (``limit_s``), their share of the
+    run (``fraction``), the run's ``duration_s``, and whether the pumps saturated at all (``seen``)."""
     th = metrics["thesis_steps"]
-    return {"limit_s": th["time_at_pump_limit_s"], "duration_s": th["duration_s"], "seen": th["time_at_pump_limit_s"] > 0}
+    t, f = share(th, "time_at_pump_limit_s")
+    return {"limit_s": t, "fraction": f, "duration_s": th["duration_s"], "seen": t > 0}
 
 
 CLOSE_BAR = 0.5
@@ -240,18 +259,22 @@ def tracking_verdict(metrics, slew_up, slew_down, step_bar, every_s):
     """
     th, e, m = metrics["thesis_steps"], metrics["estimated"], metrics["measured"]
     asked = step_bar / every_s
-    ok = e["fraction_outside_2p5_bar"] <= TRACKING_OUTSIDE_MAX
+    limit_s, limit_f = share(th, "time_at_pump_limit_s")
+    out_s, out_f = share(th, "time_outside_2p5_bar_s")
+    e_s, e_f = share(e, "time_outside_2p5_bar_s")
+    m_s, m_f = share(m, "time_outside_2p5_bar_s")
+    ok = e_f <= TRACKING_OUTSIDE_MAX
     return [
         f"**The pumps can move BHP by at most {1e3 * slew_up:.1f} bar per 1000 s up and {1e3 * slew_down:.1f} bar "
         f"per 1000 s down** (the level gain times the pumps' spare flow, `mpdlib.control.slew`, on the design "
         f"model). The thesis's staircase asks for {step_bar:g} bar every {every_s:g} s, "
-        f"{asked / min(slew_up, slew_down):.1f}× the slower of the two: its run sat at a pump limit for "
-        f"{th['time_at_pump_limit_s']:.0f} s of {th['duration_s']:.0f} s and was outside ±2.5 bar for "
-        f"{100 * th['fraction_outside_2p5_bar']:.0f} % of it. That run tests the pumps, not the controller.",
+        f"{asked / min(slew_up, slew_down):.1f}× the slower of the two: on its run the controller's output sat at a "
+        f"pump limit {100 * limit_f:.0f} % of the time ({limit_s:.0f} s) and BHP was outside ±2.5 bar "
+        f"{100 * out_f:.0f} % of the time ({out_s:.0f} s). That run tests the pumps, not the controller.",
         f"**With a reference the pumps can follow** (each step a ramp at a fixed fraction of the slew rate), "
-        f"estimated BHP is outside ±2.5 bar for {100 * e['fraction_outside_2p5_bar']:.1f} % of the "
-        f"{e['duration_s']:.0f} s run (max {e['max_abs_dev_bar']:.2f} bar, RMSE {e['rmse_bar']:.3f} bar) and "
-        f"measured BHP for {100 * m['fraction_outside_2p5_bar']:.1f} % (max {m['max_abs_dev_bar']:.2f} bar): "
+        f"estimated BHP is outside ±2.5 bar {100 * e_f:.1f} % of the time ({e_s:.0f} s; max "
+        f"{e['max_abs_dev_bar']:.2f} bar, RMSE {e['rmse_bar']:.3f} bar) and measured BHP {100 * m_f:.1f} % "
+        f"({m_s:.0f} s; max {m['max_abs_dev_bar']:.2f} bar): "
         f"**{'within' if ok else 'outside'} the {100 * TRACKING_OUTSIDE_MAX:.0f} % target**, on our own "
         f"high-fidelity well.",
     ]

@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass
 
 from mpdlib.analysis import controlkpis as kp
+from mpdlib.analysis.claims import verdict_word
 from mpdlib.report.metricsjson import read_metrics, write_metrics
 from mpdlib.studies.schema import Schema, param
 
@@ -121,26 +122,27 @@ def claims(docs):
     for d in (d for d in conn.values() if d["parameters"]["system"] == "ors"):
         r, g = kp.ramp_up(_runs(d)), kp.gated(_runs(d))
         rows.append([f"more than {kp.THESIS_RAMP_UP_BAR:g} bar of deviation when the main pump ramps back up (8.2)",
-                     f"{r['max_dev_bar']:.2f} bar on measured BHP", "confirmed" if r["above_thesis"] else "differs"])
+                     f"{r['max_dev_bar']:.2f} bar on measured BHP", verdict_word("well", "confirmed" if r["above_thesis"] else "differs")])
         rows.append(["with BHP missing at low flow the true deviation is smaller, though the estimate is off (8.2)",
                      f"max dev {g['gated_max_dev_bar']:.2f} vs {g['max_dev_bar']:.2f} bar; estimate max error "
                      f"{g['gated_est_max_bar']:.2f} vs {g['est_max_bar']:.2f} bar",
-                     "confirmed" if g["smaller"] else "contradicted"])
+                     verdict_word("well", "confirmed" if g["smaller"] else "contradicted")])
     for d in track.values():
         system = d["parameters"]["system"].upper()
         t, s = kp.tracking(_runs(d)), kp.saturation(_runs(d))
-        rows.append([f"on estimated BHP tracking is slower but close to measured BHP ({system})",
+        rows.append([f"on estimated BHP tracking is slower but close to measured BHP ({system}; 8.1, 8.2)",
                      f"followable reference: max dev {t['max_dev_estimated']:.2f} vs {t['max_dev_measured']:.2f} bar, "
                      f"IAE ratio estimated / measured {t['iae_ratio']:.2f}",
-                     "confirmed" if t["slower_but_close"] else "differs"])
-        rows.append([f"the pumps saturate ({system} tracking)",
-                     f"thesis's steps: {s['limit_s']:.0f} s of {s['duration_s']:.0f} s at a limit (measured BHP)",
-                     "confirmed" if s["seen"] else "not seen"])
-        e = _runs(d)["estimated"]
+                     verdict_word("well", "confirmed" if t["slower_but_close"] else "differs")])
+        rows.append([f"the pumps saturate ({system} tracking; 8, 9.1)",
+                     f"thesis's steps, measured BHP: at a pump limit {100 * s['fraction']:.0f} % of the run "
+                     f"({s['limit_s']:.0f} s)",
+                     verdict_word("well", "confirmed" if s["seen"] else "contradicted")])
+        e_s, e_f = kp.share(_runs(d)["estimated"], "time_outside_2p5_bar_s")
         rows.append([f"beyond the thesis: followable reference on estimated BHP outside ±2.5 bar at most "
                      f"{100 * kp.TRACKING_OUTSIDE_MAX:.0f} % of the run ({system})",
-                     f"{100 * e['fraction_outside_2p5_bar']:.1f} % of {e['duration_s']:.0f} s",
-                     "met" if e["fraction_outside_2p5_bar"] <= kp.TRACKING_OUTSIDE_MAX else "missed"])
+                     f"{100 * e_f:.1f} % of the run ({e_s:.0f} s)",
+                     "met" if e_f <= kp.TRACKING_OUTSIDE_MAX else "missed"])
     for d in conn.values():
         r = _runs(d)
         if "planned_estimated_gated" in r:
@@ -159,8 +161,9 @@ def claims(docs):
     return rows
 
 
-def write_summary(out_dir, chapter_id, cfg, claim_rows):
-    """Write ``<out_dir>/<chapter_id>.metrics.json``: the parameters and the claims (claim, number, verdict).
+def write_summary(out_dir, chapter_id, cfg, claim_rows, summary=None):
+    """Write ``<out_dir>/<chapter_id>.metrics.json``: the parameters, the claims (claim, number, verdict) and the
+    page's summary-box items (``summary``, :mod:`mpdlib.report.summary`).
 
     Returns
     -------
@@ -168,5 +171,6 @@ def write_summary(out_dir, chapter_id, cfg, claim_rows):
         The path written.
     """
     return write_metrics(out_dir, chapter_id, cfg.asdict(),
-                         {"claims": [dict(zip(("claim", "number", "verdict"), c)) for c in claim_rows]},
+                         {"claims": [dict(zip(("claim", "number", "verdict"), c)) for c in claim_rows],
+                          **({"summary": summary} if summary is not None else {})},
                          sort_keys=False)

@@ -2,6 +2,7 @@
 
 * :func:`headline` -- the well's friction at the reference flow, the effective
   linear factor it gives, and the yield-stress jump at the first sampled flow;
+* :func:`whole_curve_max_bar` -- a fit's largest error over the whole curve, below the fit range included;
 * :func:`chapter_metrics` -- the chapter's metrics: the headline numbers and every
   fit without its curve.
 """
@@ -49,6 +50,12 @@ def headline(result, q_ref_lpm=1000.0):
     worse = sum(f["max_above_bar"] <= result["fits"]["linear"]["max_above_bar"] for f in result["fits"].values())
     return {"friction_ref_bar": fa, "F_a": bar_to_pa(fa) / lpm_to_m3s(q_ref_lpm),
             "first_flow_lpm": q[first], "jump_bar": fr[first], "linear_rank": int(worse)}
+
+
+def whole_curve_max_bar(fit):
+    """The largest error of one fit of :func:`~mpdlib.analysis.frictionfit.fit_family` over the whole curve, bar:
+    the larger of its errors at and above the fit range (``max_above_bar``) and below it (``max_below_bar``)."""
+    return float(max(fit["max_above_bar"], fit["max_below_bar"]))
 
 
 def chapter_metrics(results):

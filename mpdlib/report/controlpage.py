@@ -9,17 +9,45 @@ from mpdlib.analysis.controlmargins import BENCHMARK, margins_table
 from mpdlib.report.tables import markdown_table
 
 
+def _well_value(well, field, system):
+    """A field of a run's resolved well (edge units), the value of ``system`` where it is per system."""
+    v = (well or {}).get(field)
+    return v.get(system) if isinstance(v, dict) else v
+
+
+def mud_text(cfg, well, first_bar=None):
+    """The plant's mud, when the chapter sets its pit density (``mud_rho_ref_kgm3``) away from the well file's.
+
+    The well box of the page shows the run's well (:func:`mpdlib.studies.control.run_well`, ``mud_rho_ref_kgm3``
+    applied); the text names the well file's density beside it. ``first_bar``: the
+    first set point of the thesis's staircase (a tracking chapter), named as the reason on the thesis's own AGR
+    well. Empty when the chapter keeps the file's mud.
+    """
+    if cfg.mud_rho_ref_kgm3 is None:
+        return ""
+    from mpdlib.studies.control import well_spec
+    rho_file = _well_value(well_spec(cfg).edge(), "mud_density_kgm3", cfg.system)
+    text = f" with the mud's pit density set to {cfg.mud_rho_ref_kgm3:g} kg/m³ (`mud_rho_ref_kgm3`)"
+    if rho_file is not None and rho_file != cfg.mud_rho_ref_kgm3:
+        text += (f" instead of the well file's {rho_file:g} kg/m³; every run on this page, and the well box above, "
+                 f"use {cfg.mud_rho_ref_kgm3:g} kg/m³")
+    if (first_bar is not None and cfg.scenario == "tracking" and cfg.system == "agr" and cfg.well == "thesis"
+            and not cfg.well_overrides):
+        text += (f": with the calibrated AGR mud even a full riser gives less BHP than the thesis's first set point "
+                 f"of {first_bar:g} bar at {cfg.q_in_lpm:g} l/min")
+    return text
+
+
 def what_we_ran(cfg, runs, gain):
     """The "What we ran" section: plant, controller, tuning, feedback; the followable reference or the plan."""
     p0 = runs["measured"].params
-    split = ("the extraction pump q_out" if cfg.system == "agr" else
+    split = ("the extraction pump q_out (n = q_out below)" if cfg.system == "agr" else
              "the net extraction n = q_out − q_f, split so that one pump runs at a time: q_out = n for n ≥ 0, "
              "q_f = −n for n < 0 (`mpdlib.control.allocation`)")
     text = (
         f"The plant is the high-fidelity well ({{doc}}`well-model`, {cfg.wellsim_cells} volumes)"
-        + (f" with the mud's pit density set to {cfg.mud_rho_ref_kgm3:g} kg/m³: with the calibrated AGR mud even a "
-           f"full riser gives less BHP than the thesis's first set point of 1680 bar at 1000 l/min"
-           if cfg.mud_rho_ref_kgm3 is not None else "")
+        + mud_text(cfg, runs["measured"].well,
+                   runs["thesis_steps"].params["ref_start_bar"] if "thesis_steps" in runs else None)
         + f". The PI controller (`mpdlib.control.pi`, sample time {p0['Ts_s']:g} s, anti-windup by "
         f"{p0['anti_windup']}) manipulates {split}. It is tuned by the SIMC rule for the integrating level "
         f"dynamics, dBHP/dt = −G · (n − q_in), with the level gain G = (dp/dh)/A = {units.pa_to_bar(gain):.3f} bar "
@@ -45,11 +73,12 @@ def what_we_ran(cfg, runs, gain):
                  f"(in scipy): on the design model's level dynamics and the well's friction curve (the steady friction "
                  f"of our well at each flow, as a fingerprint test would give it; below, what an error in it costs), "
                  f"the extraction "
-                 f"{'and fill pumps' if cfg.system == 'ors' else 'pump'} keep |BHP − ref| within "
+                 f"{'and fill pumps keep' if cfg.system == 'ors' else 'pump keeps'} |BHP − ref| within "
                  f"{100 * pp['plan_margin']:.0f} % of the ±{cfg.conn_band_bar:g} bar band (the rest is left to the "
                  f"feedback), within the pump limits and rate limits. The fastest main-pump ramp for which such a "
-                 f"plan exists is found by a scan of the ramp time and a bisection of the lead (the time the other "
-                 f"pumps pre-charge the riser before the main pump moves). Here: lead {pp['plan_lead_s']:g} s, ramps "
+                 f"plan exists is found by a scan of the ramp time and a bisection of the lead (the time the "
+                 f"{'extraction and fill pumps pre-charge' if cfg.system == 'ors' else 'extraction pump pre-charges'} "
+                 f"the riser before the main pump moves). Here: lead {pp['plan_lead_s']:g} s, ramps "
                  f"of {pp['plan_ramp_s']:g} s, a connection of {pp['plan_duration_s'] / 60:.1f} min with the "
                  f"{pp['conn_hold_s']:g} s hold. The plan's pump flows are fed forward and the PI acts around the "
                  f"plan's BHP. While the main pump stands the feedback pauses (the gelled mud holds BHP, so feedback "
@@ -104,3 +133,36 @@ def robustness_section(rows, band_bar):
             + markdown_table(["variant", "max abs(BHP − ref) [bar]", f"within ±{band_bar:g} bar"],
                              [[r["variant"], f"{r['max_abs_dev_bar']:.2f}", "yes" if r["within"] else "**no**"]
                               for r in rows]))
+
+
+def summary_items(chapter_id, cfg, metrics, book_dir):
+    """The chapter's summary box: its own ledger claims, else one item of its own from the runs' KPIs.
+
+    ``metrics`` is the chapter's metrics (:func:`mpdlib.studies.controlchapter.chapter_document`'s ``metrics``).
+    """
+    from mpdlib.analysis.claims import SETUPS, evaluate_page
+    from mpdlib.analysis.controlkpis import TRACKING_OUTSIDE_MAX
+    from mpdlib.report.summary import item
+    rows = evaluate_page(chapter_id, metrics, book_dir)
+    if rows:
+        return rows
+    runs, well = metrics["runs"], SETUPS["well"]
+    if cfg.scenario == "tracking":
+        e = runs["estimated"]
+        ok = e["fraction_outside_2p5_bar"] <= TRACKING_OUTSIDE_MAX
+        return [item(f"A PI loop on estimated BHP tracks set-point changes ({cfg.system.upper()}): outside ±2.5 bar "
+                     f"at most {100 * TRACKING_OUTSIDE_MAX:.0f} % of the time, on a reference the pumps can follow",
+                     f"outside ±2.5 bar {100 * e['fraction_outside_2p5_bar']:.1f} % of the run "
+                     f"({e['time_outside_2p5_bar_s']:.0f} s), max deviation {e['max_abs_dev_bar']:.2f} bar",
+                     "it tracks" if ok else "it does not track",
+                     well, "The thesis's own steps ask more than the pumps can give; see below.",
+                     "8.1" if cfg.system == "agr" else "8.2")]
+    key = "planned_estimated_gated" if "planned_estimated_gated" in runs else "estimated_gated"
+    d = runs[key]["max_abs_dev_bar"]
+    ok = d <= cfg.conn_band_bar
+    how = "the planned connection" if key.startswith("planned") else "the thesis's PI"
+    return [item(f"A pipe connection (the main pump to zero and back) on estimated BHP, with no mud pulse below "
+                 f"{cfg.bhp_min_flow_lpm:g} l/min, stays within ±{cfg.conn_band_bar:g} bar ({cfg.system.upper()})",
+                 f"{how}: at most {d:.2f} bar off the set point", "within the band" if ok else "outside the band",
+                 well, "The thesis ran its connection on ORS only; this is the same test on "
+                 f"{cfg.system.upper()}." if cfg.system == "agr" else "", "8.2" if cfg.system == "ors" else "")]

@@ -8,11 +8,11 @@ Markdown.
 import numpy as np
 
 from mpdlib import units
-from mpdlib.analysis.claims import LOW_FLOW_LARGE
+from mpdlib.analysis.claims import SETUPS, evaluate_page, verdict_word
 from mpdlib.analysis.comparisons import VARIANT_LABELS, own_filter
 from mpdlib.analysis.metrics import maxabs, rmse
 from mpdlib.params import WellParams
-from mpdlib.report.tables import markdown_table
+from mpdlib.report.tables import fmt, markdown_table
 from mpdlib.studies.tuning import resolve as resolve_tuning
 
 
@@ -30,6 +30,32 @@ def _f2(v):
 
 COVERAGE_OK = 0.90
 """The BHP ±2σ coverage below which a page calls the filter's band over-confident (consistent: 0.954)."""
+
+
+def summary_items(chapter_id, p, m, extra, book_dir):
+    """The chapter's summary box: its own ledger claims (:func:`mpdlib.analysis.claims.evaluate_page`), else one
+    item of its own (the compressible model's gain, or how good the BHP estimate and its band are)."""
+    from mpdlib.report.summary import item
+    rows = evaluate_page(chapter_id, {**m, **extra}, book_dir)
+    if rows:
+        return rows
+    setup = SETUPS["well" if p["plant"] == "wellsim" else "design"]
+    comp = extra.get("compressible_comparison")
+    if comp:
+        d_i, d_c = comp["incompressible, BHP every 30 s, 30 s late"], comp["compressible, BHP every 30 s, 30 s late"]
+        gain = d_c["bhp_rmse_bar"] < 0.9 * d_i["bhp_rmse_bar"]
+        return [item("The assignment asks for compressibility in the filter's model: does it improve the BHP estimate "
+                     "(BHP every 30 s, 30 s late)?",
+                     f"BHP RMSE {d_i['bhp_rmse_bar']:.3f} bar with the incompressible model, {d_c['bhp_rmse_bar']:.3f} "
+                     f"bar with the compressible one; max below 400 l/min {_f2(d_i['bhp_max_low_flow_bar'])} → "
+                     f"{_f2(d_c['bhp_max_low_flow_bar'])} bar", "it improves" if gain else "no clear gain", setup,
+                     "Improves means a BHP RMSE at least 10 % lower on the same runs.")]
+    c = m["bhp_coverage_2sigma"]
+    return [item("A run of your own: how good is the BHP estimate, and can its ±2σ band be trusted?",
+                 f"after the first 300 s, BHP error RMSE {_f2(m['bhp_rmse_high_flow_bar'])} bar at ≥ 400 l/min and "
+                 f"{_f2(m['bhp_rmse_low_flow_bar'])} bar below; the true BHP is inside ±2σ {100 * c:.0f} % of the time",
+                 "the band holds" if c >= COVERAGE_OK else "the band is over-confident", setup,
+                 f"A consistent filter covers 95 %; below {100 * COVERAGE_OK:.0f} % the band is over-confident.")]
 
 
 def coverage_verdict(p, m):
@@ -76,13 +102,13 @@ def noise_text(m):
     n = m.get("tuning_noise")
     if not n:
         return ""
-    parts = [f"random walk {n['rw_bar']:.3g} bar/√s"]
+    parts = [f"random walk {fmt(n['rw_bar'])} bar/√s"]
     if n.get("kappa_bar"):
-        parts.append(f"{n['kappa_bar']:.3g} bar per √(1000 l/min) of flow change")
+        parts.append(f"{fmt(n['kappa_bar'])} bar per √(1000 l/min) of flow change")
     if n.get("rw_low_bar"):
-        parts.append(f"{n['rw_low_bar']:.3g} bar/√s more below 400 l/min")
+        parts.append(f"{fmt(n['rw_low_bar'])} bar/√s more below 400 l/min")
     if n.get("sigma_bar"):
-        parts.append(f"a flow-correlated part of {n['sigma_bar']:.3g} bar over {n['qcorr_lpm']:.3g} l/min")
+        parts.append(f"a flow-correlated part of {fmt(n['sigma_bar'])} bar over {fmt(n['qcorr_lpm'])} l/min")
     return f"The model-error state's noise ({n['source']}): " + ", ".join(parts) + "."
 
 
@@ -134,8 +160,8 @@ def what_we_ran(p, run_s):
     plant = (f"the high-fidelity well of {{doc}}`well-model` ({p['wellsim_cells']} volumes), whose physics differ "
              f"from the filter's: compressible Herschel–Bulkley mud, geothermal temperature, transients"
              if p["plant"] == "wellsim" else
-             f"the {p['system'].upper()} design model (eqs 3.2–3.4 / 3.5–3.7) with our reconstructed truth and a flow "
-             f"disturbance of 5 l/min on the level")
+             f"the {p['system'].upper()} design model (eqs {'3.2–3.4' if p['system'] == 'agr' else '3.5–3.7'}) with "
+             f"our reconstructed truth and a flow disturbance of 5 l/min on the level")
     est += {"thesis": ", tuned as the thesis's (no model-error state)",
             "bias": ", with a BHP model-error state whose random walk was identified by covariance matching "
                     "(`mpdlib.studies.tuning`)",
@@ -173,7 +199,7 @@ def results_table(m):
         ["BHP inside ±2σ at q_in ≥ 400 / < 400 l/min", f"{_f2(m['bhp_coverage_2sigma_high_flow'])} / "
                                                          f"{_f2(m['bhp_coverage_2sigma_low_flow'])}"],
         ["mean NEES of (h, ρ_a) (consistent: 2) / mean NIS per measurement (consistent: 1) / BHP NIS",
-         f"{m['nees_mean']:.3g} / {m['nis_mean_per_dim']:.3g} / {_f2(m.get('nis_bhp_mean'))}"],
+         f"{fmt(m['nees_mean'])} / {fmt(m['nis_mean_per_dim'])} / {_f2(m.get('nis_bhp_mean'))}"],
     ]
     for o in m["outages"]:
         rows.append([f"during the {o['sensor']} outage {o['t0_s']:g}–{o['t1_s']:g} s: BHP RMSE / max [bar]",
@@ -200,86 +226,130 @@ def verdicts(p, tab, m):
                      f"error has RMSE {rmse(e[between]):.3f} bar and maximum {maxabs(e[between]):.3f} bar.")
     if hifi and np.any(tab["q_in_lpm"] < 80) and m["bhp_max_high_flow_bar"] > 0:
         lo, hi = m["bhp_max_below_80lpm_bar"], m["bhp_max_high_flow_bar"]
-        lines.append(f"Thesis: large BHP errors below about 80 l/min from the linear friction model. Here the largest "
-                     f"error below 80 l/min is {lo:.2f} bar against {hi:.2f} bar at 400 l/min and above: "
-                     + low_flow_verdict(lo, hi))
+        lines.append(f"After the first 300 s, the largest BHP error below 80 l/min is {lo:.2f} bar, against {hi:.2f} "
+                     f"bar at 400 l/min and above ({lo / hi:.1f}×).")
     return "\n\n".join(lines)
 
 
-def low_flow_verdict(lo, hi):
-    """The verdict on the thesis's "large BHP errors below 80 l/min", from the largest errors below 80 l/min
-    (``lo``) and at 400 l/min and above (``hi``), bar.
-
-    Confirmed above 1.25 x :data:`LOW_FLOW_LARGE`, not confirmed below 0.75 x it, and partly confirmed between:
-    there the verdict would tip with the well's low-flow friction law.
-    """
-    r = lo / hi
-    if r > 1.25 * LOW_FLOW_LARGE:
-        return f"**confirmed**, the low-flow error is the larger by {r:.1f}×."
-    if r < 0.75 * LOW_FLOW_LARGE:
-        return ("**not confirmed** at this scale: p_out every second keeps h and ρ_a in check, and the "
-                "friction the linear model gets wrong at low flow is a few bar at most in this well.")
-    return (f"**partly confirmed**: the low-flow error is {r:.1f}× the high-flow error, close to the "
-            f"{LOW_FLOW_LARGE:g}× this page calls large; this near the line, which side it falls on depends on the "
-            f"well's low-flow friction (its yield stress and laminar law, {{doc}}`well-model`) more than on the filter.")
-
-
 def high_flow_text(extra):
+    """The thesis's "within 4 bar at high flow": this chapter's filter, and the thesis's filter where the chapter
+    re-ran it for the claims ledger (``extra["thesis_filter"]``), so the page and the ledger show the same numbers."""
+    verdict = lambda mx: verdict_word("well", "confirmed" if mx < 4 else "contradicted")  # noqa: E731
     mx = extra["bhp_max_at_800lpm_and_above_bar"]
-    return (f"Thesis: at high flow the BHP estimate stays within 4 bar. Here, at q_in ≥ 800 l/min after the "
-            f"first 300 s, the largest error is {mx:.2f} bar: **{'confirmed' if mx < 4 else 'contradicted'}**.")
+    out = (f"Thesis: at high flow the BHP estimate stays within 4 bar. Here, at q_in ≥ 800 l/min after the "
+           f"first 300 s, the largest error is {mx:.2f} bar with this chapter's filter: **{verdict(mx)}**.")
+    th = (extra.get("thesis_filter") or {}).get("bhp_max_at_800lpm_and_above_bar")
+    if th is not None:
+        out += (f" With the thesis's filter on the same run (no model-error state; the claims ledger's number) it "
+                f"is {th:.2f} bar: {verdict(th)}.")
+    return out
 
 
 def flow_levels_text(extra, rows):
-    levels = extra["long_outage_levels"]
-    out = "BHP error at each flow level held during the BHP outage:\n\n" + markdown_table(
+    """The BHP error at each flow level of the long BHP outage, and the thesis's "about 10 bar at low flow", for
+    this chapter's filter and, where the chapter re-ran it (``extra["thesis_filter"]``), the thesis's filter."""
+    def verdict(levels):
+        low = [v for q, v in levels.items() if float(q) < 400]
+        high = [v for q, v in levels.items() if float(q) >= 800]
+        if not (low and high):
+            return None
+        return (f"the largest error is {max(low):.2f} bar below 400 l/min and {max(high):.2f} bar at 800 l/min and "
+                f"above: the pattern (worse at low flow) is **{verdict_word('well', 'confirmed' if max(low) > max(high) else 'contradicted')}**, "
+                f"the size is {'close to' if 5 < max(low) < 20 else 'far from'} the thesis's 10 bar")
+
+    out = "BHP error at each flow level held during the BHP outage (this chapter's filter):\n\n" + markdown_table(
         ["q_in [l/min]", "seconds", "RMSE [bar]", "max [bar]"], rows)
-    low = [v for q, v in levels.items() if q < 400]
-    high = [v for q, v in levels.items() if q >= 800]
-    if low and high:
-        out += (f"\n\nThesis: about 10 bar at low flow during the long BHP outage, better at higher flow. Here the "
-                f"largest error is {max(low):.2f} bar below 400 l/min and {max(high):.2f} bar at 800 l/min and above: "
-                f"the pattern (worse at low flow) is **{'confirmed' if max(low) > max(high) else 'not seen'}**, the "
-                f"size is {'close to' if 5 < max(low) < 20 else 'far from'} the thesis's 10 bar.")
+    mine = verdict(extra["long_outage_levels"])
+    if mine:
+        out += (f"\n\nThesis: about 10 bar at low flow during the long BHP outage, better at higher flow. Here, with "
+                f"this chapter's filter, {mine}.")
+        th = verdict((extra.get("thesis_filter") or {}).get("long_outage_levels") or {})
+        if th:
+            out += f" With the thesis's filter on the same run (the claims ledger's numbers), {th}."
     return out
 
 
 def outage_swap_text(extra):
+    """The thesis's "a p_out outage hurts more than a BHP outage", for this chapter's filter and, where the chapter
+    re-ran it (``extra["thesis_filter"]``), the thesis's filter (the claims ledger's numbers)."""
+    def judged(c):
+        mine, theirs, other = c["this_max_bar"], c["other_max_bar"], c["other_sensor"]
+        no_pout, no_bhp = (theirs, mine) if other == "pout" else (mine, theirs)
+        return no_pout, no_bhp, verdict_word("well", "confirmed" if no_pout > no_bhp else "contradicted")
+
     c = extra["outage_comparison"]
-    mine, theirs, other = c["this_max_bar"], c["other_max_bar"], c["other_sensor"]
-    pout_worse = (mine > theirs) if other == "bhp" else (theirs > mine)
-    return (f"The same windows with the other sensor ({'BHP' if other == 'bhp' else 'p_out'}) absent instead give a "
-            f"largest BHP error of {theirs:.3f} bar in the windows, against {mine:.3f} bar here. Thesis: a p_out "
-            f"outage hurts more than a BHP outage: **{'confirmed' if pout_worse else 'contradicted'}**.")
+    other = c["other_sensor"]
+    no_pout, no_bhp, v = judged(c)
+    out = (f"The same windows with the other sensor ({'BHP' if other == 'bhp' else 'p_out'}) absent instead give a "
+           f"largest BHP error of {c['other_max_bar']:.3f} bar in the windows, against {c['this_max_bar']:.3f} bar "
+           f"here (this chapter's filter). Thesis: a p_out outage hurts more than a BHP outage: **{v}**.")
+    th = (extra.get("thesis_filter") or {}).get("outage_comparison")
+    if th:
+        tp, tb, tv = judged(th)
+        out += (f" With the thesis's filter on the same runs (the claims ledger's numbers): {tp:.3f} bar without "
+                f"p_out, {tb:.3f} bar without BHP: {tv}.")
+    return out
 
 
 def switched_text(p, m, extra):
+    """The bank's friction factors per band of q_in, the bank against one EKF of the same set-up, the thesis's
+    claim; with the thesis's filter's numbers where the chapter re-ran it for the claims ledger."""
     sm = extra["single_filter"]
-    edges = [0] + list(p["switch_edges_lpm"])
-    rows = [[f"band {i}: " + ("< " if i == 0 else "≥ ") + f"{edges[i]:g} l/min", fa, sd, 100 * sd / fa]
+    edges = [float(e) for e in p["switch_edges_lpm"]]
+
+    def band(i):
+        if i == 0:
+            return f"band 0: q_in < {edges[0]:g} l/min"
+        if i == len(edges):
+            return f"band {i}: q_in ≥ {edges[-1]:g} l/min"
+        return f"band {i}: {edges[i - 1]:g}–{edges[i]:g} l/min"
+
+    def worst(mm):
+        return max(100 * sd / fa for fa, sd in zip(mm["fa_bands_final"], mm["fa_bands_std_final"]))
+
+    rows = [[band(i), fa, sd, 100 * sd / fa]
             for i, (fa, sd) in enumerate(zip(m["fa_bands_final"], m["fa_bands_std_final"]))]
-    conv = max(100 * sd / fa for fa, sd in zip(m["fa_bands_final"], m["fa_bands_std_final"]))
-    return ("Final friction factor of each filter of the bank (Pa·s/m³):\n\n"
-            + markdown_table(["filter", "F_a", "σ", "σ/F_a [%]"], rows) + "\n\n"
-            + markdown_table(["estimator", "BHP RMSE [bar]", "BHP max (after 300 s, q ≥ 400) [bar]",
-                              "BHP max (after 300 s, q < 400) [bar]", "switches"],
-                             [["switched bank", m["bhp_rmse_bar"], m["bhp_max_high_flow_bar"], m["bhp_max_low_flow_bar"],
-                               m["n_switches"]],
-                              ["single EKF", sm["bhp_rmse_bar"], sm["bhp_max_high_flow_bar"], sm["bhp_max_low_flow_bar"],
-                               0]])
-            + f"\n\nThesis: the switched filters do not make the friction converge. Here the least certain band "
-              f"ends with σ/F_a = {conv:.1f} %: "
-            + ("**confirmed** for that band: it is visited too briefly, with too little change of flow inside it, to "
-               "learn its factor." if conv > 5 else "**contradicted**: every band's factor is known to within 5 %.")
-            + f" The bank's BHP RMSE is {m['bhp_rmse_bar']:.3f} bar against {sm['bhp_rmse_bar']:.3f} bar for the "
-              f"single filter.")
+    conv = worst(m)
+    tun = resolve_tuning(p)
+    init = "the friction chapter's fit" if p["friction_init"] == "fit" else "the well's initial F_a (tables 6.2/6.3)"
+    setup = (f"{p['design_model']} design model, {tun} tuning, friction started from {init}, "
+             f"{p['t_end_s']:g} s")
+    out = ("Final friction factor of each filter of the bank (Pa·s/m³):\n\n"
+           + markdown_table(["filter", "F_a", "σ", "σ/F_a [%]"], rows) + "\n\n"
+           + f"The single EKF below is the bank's set-up with one filter for all flows ({setup}). An EKF of another "
+             f"chapter that starts from another friction value, or runs another design model or tuning, has another "
+             f"BHP RMSE: compare set-ups, not numbers alone.\n\n"
+           + markdown_table(["estimator", "BHP RMSE [bar]", "BHP max (after 300 s, q ≥ 400) [bar]",
+                             "BHP max (after 300 s, q < 400) [bar]", "switches"],
+                            [["switched bank", m["bhp_rmse_bar"], m["bhp_max_high_flow_bar"], m["bhp_max_low_flow_bar"],
+                              m["n_switches"]],
+                             ["single EKF", sm["bhp_rmse_bar"], sm["bhp_max_high_flow_bar"], sm["bhp_max_low_flow_bar"],
+                              0]])
+           + f"\n\nThesis: the switched filters do not make the friction converge. Here the least certain band "
+             f"ends with σ/F_a = {conv:.1f} %: "
+           + (f"**{verdict_word('well', 'confirmed')}** for that band: it is visited too briefly, with too little "
+              "change of flow inside it, to learn its factor." if conv > 5 else
+              f"**{verdict_word('well', 'contradicted')}**: every band's factor is known to within 5 %.")
+           + f" The bank's BHP RMSE is {m['bhp_rmse_bar']:.3f} bar against {sm['bhp_rmse_bar']:.3f} bar for the "
+             f"single filter ({tun} tuning).")
+    th = extra.get("thesis_filter") or {}
+    if th.get("fa_bands_final") and th.get("single_filter"):
+        out += (f" With the thesis's tuning (no model-error state; the claims ledger's numbers) the least certain "
+                f"band ends with σ/F_a = {worst(th):.1f} %, and the bank's BHP RMSE is {th['bhp_rmse_bar']:.3f} bar "
+                f"against {th['single_filter']['bhp_rmse_bar']:.3f} bar for the single filter.")
+    return out
 
 
 def compressible_text(extra, rows):
     comp = extra["compressible_comparison"]
     d_i, d_c = comp["incompressible, BHP every 30 s, 30 s late"], comp["compressible, BHP every 30 s, 30 s late"]
-    return ("The compressible filter against the thesis's incompressible one on the same runs (same plant, flows and "
-            "noise; flow-band figures after the first 300 s):\n\n"
+    tun = d_i.get("tuning")
+    return ("The compressible design model against the thesis's incompressible one, in the same filter (this "
+            f"chapter's{f' {tun}' if tun else ''} tuning and its initial estimate, `friction_init` in the parameter "
+            "box; the thesis's own filter is in the tuning table below) on the same runs (same plant, flows and "
+            "noise; flow-band figures after the first 300 s). Other chapters' incompressible EKFs may start from "
+            "another friction (the switched-filter chapter's from the friction chapter's fit) and so end with "
+            "another BHP RMSE.\n\n"
             + markdown_table(["telemetry", "design model", "BHP RMSE [bar]", "RMSE q ≥ 400", "max q ≥ 400",
                               "RMSE q < 400", "max q < 400", "p_out RMSE [bar]"], rows)
             + f"\n\nWith BHP every 30 s and 30 s late, the compressible model changes the BHP RMSE from "
@@ -294,7 +364,7 @@ def compressible_text(extra, rows):
 
 VARIANTS_INTRO = (
     "## Does the friction factor converge, and why did the thesis find it would not?\n\n"
-    "The thesis blames a lack of excitation: the friction is a few bar against about 1670 bar of hydrostatic "
+    "The thesis blames a lack of excitation: at its normal flows the friction is a few bar against about 1670 bar of hydrostatic "
     "pressure. We test that by re-running this chapter's case with the filter changed in one respect at a "
     "time: unscaled state; an initial standard deviation of the friction state of 0.1 % of its initial value "
     "instead of 50 %, which is what an EKF has when its initial covariance for F_a is set without regard to "
@@ -303,30 +373,39 @@ VARIANTS_INTRO = (
 
 
 def variants_text(m, runs):
-    """The friction-variants table and what it shows."""
+    """The friction-variants table and what it shows; every "ends ... off" is at the end of the variant's run,
+    whose length the text states (the identifiability chapter's figures are at its own horizon)."""
     rows = [[VARIANT_LABELS[k], v.metrics["fqref_est_final_bar"], v.metrics["fqref_std_final_bar"],
              100 * v.metrics["fqref_err_final_rel"], v.metrics["h_err_final_m"], v.metrics["rho_err_final_kgm3"],
              v.metrics["bhp_rmse_bar"]] for k, v in runs.items()]
     table = markdown_table(["filter", "friction @1000 l/min [bar]", "its σ [bar]", "error [%]", "h error [m]",
                             "ρ_a error [kg/m³]", "BHP RMSE [bar]"], rows)
+    t_end = lambda k: runs[k].params["t_end_s"]  # noqa: E731
     fv = runs["tiny_friction_prior"].metrics
-    txt = (f"With an initial covariance sized to the friction's uncertainty, the friction at 1000 l/min ends "
-           f"{abs(100 * m['fqref_err_final_rel']):.2f} % from the truth. With the tiny initial covariance it ends "
-           f"{abs(100 * fv['fqref_err_final_rel']):.1f} % off, and the other states absorb the error: h is "
+    txt = (f"Every figure below is at the end of the variant's run. With an initial covariance sized to the "
+           f"friction's uncertainty, the friction at 1000 l/min ends {abs(100 * m['fqref_err_final_rel']):.2f} % from "
+           f"the truth after {t_end('this'):g} s. With the tiny initial covariance it ends "
+           f"{abs(100 * fv['fqref_err_final_rel']):.1f} % off after {t_end('tiny_friction_prior'):g} s, and the other "
+           f"states absorb the error: h is "
            f"{fv['h_err_final_m']:+.2f} m and ρ_a {fv['rho_err_final_kgm3']:+.2f} kg/m³ off"
-           + (", the pattern the thesis describes in section 6.4 (h too low, ρ_a too high)."
+           + (", the pattern the thesis describes in section 6.4.1 (h too low, ρ_a too high)."
               if fv["h_err_final_m"] < 0 < fv["rho_err_final_kgm3"] else
               ": the two trade against each other to keep BHP and p_out right."))
     if "unscaled" in runs:
         txt += (f" Scaling the state changes the final friction estimate by "
-                f"{abs(runs['unscaled'].metrics['fqref_est_final_bar'] - m['fqref_est_final_bar']):.2g} bar: in "
+                f"{fmt(abs(runs['unscaled'].metrics['fqref_est_final_bar'] - m['fqref_est_final_bar']), 2)} bar: in "
                 f"float64 it is a matter of conditioning, not of the answer.")
     if "level_steps" in runs:
         nv = runs["level_steps"].metrics
+        scale = lambda k: runs[k].params.get("flow_scale", 1.0)  # noqa: E731
+        other = ("" if scale("this") == scale("level_steps") else
+                 f", at ×{scale('this'):g} flow, while the run without changes of q_in is at "
+                 f"×{scale('level_steps'):g}: the two differ in the flows' size too")
         txt += (f"\n\nWithout changes of q_in the friction ends {abs(100 * nv['fqref_err_final_rel']):.1f} % "
-                f"off with σ = {nv['fqref_std_final_bar']:.2f} bar (against {m['fqref_std_final_bar']:.3f} bar "
-                f"with the profile's changes of q_in): friction and density are then told apart only through the "
-                f"level changes seen in p_out, which carry little information. So the friction factor is excited by "
-                f"the ordinary flow changes of the profile, including the ramp to zero; what the thesis's filter "
-                f"lacked was, most likely, an initial covariance that let it move.")
+                f"off after {t_end('level_steps'):g} s with σ = {nv['fqref_std_final_bar']:.2f} bar (against "
+                f"{m['fqref_std_final_bar']:.3f} bar with the profile's changes of q_in{other}): friction and "
+                f"density are "
+                f"then told apart only through the level changes seen in p_out, which carry little information. So "
+                f"the friction factor is excited by the ordinary flow changes of the profile, including the ramp to "
+                f"zero; what the thesis's filter lacked was, most likely, an initial covariance that let it move.")
     return table + "\n\n" + txt

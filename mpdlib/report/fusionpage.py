@@ -95,5 +95,9 @@ def fusion_text(results, plant):
                  f"{fmt(_num(p.get('bhp_coverage_2sigma')))} of the steps after the warm-up"
                  + (f" ({', '.join(cov)}" if cov else " (") + (", " if cov else "")
                  + f"a consistent filter {fmt(CONSISTENT_COVERAGE_2SIGMA)}).")
+    text += (" These runs use the thesis's own filter (the incompressible design model, no model-error state; "
+             "`mpdlib.analysis.comparisons.fusion_modes`), the filter whose results that section describes, "
+             "whatever filter the page's own run uses: where the two differ, the `rollback` row is not the page's "
+             "run, and its numbers are not those of the page's other tables.")
     return text
 

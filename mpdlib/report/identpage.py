@@ -12,6 +12,8 @@ import numpy as np
 from matplotlib.colors import LogNorm
 
 from mpdlib.analysis.identifiability import EXCITATIONS
+from mpdlib.report.plotting import styled
+from mpdlib.report.tables import fmt
 
 TEL_LABEL = {"continuous": "BHP every second", "delayed": "BHP every 30 s, 30 s late"}
 """Labels of the telemetries of :data:`mpdlib.analysis.identifiability.TELEMETRY`."""
@@ -19,6 +21,7 @@ TEL_LABEL = {"continuous": "BHP every second", "delayed": "BHP every 30 s, 30 s 
 REL_LABEL = "σ / friction at 1000 l/min"
 
 
+@styled
 def bound_vs_ekf(mc, target_bar, target_rel, n_seeds):
     """The CRLBs, the EKF's std and its RMS error along the run (:func:`~mpdlib.analysis.identcases.monte_carlo`)."""
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6), sharey=True)
@@ -32,11 +35,12 @@ def bound_vs_ekf(mc, target_bar, target_rel, n_seeds):
         ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel("σ of friction at 1000 l/min [bar]")
-    axes[0].legend(fontsize=7)
+    axes[0].legend()
     fig.tight_layout()
     return fig
 
 
+@styled
 def excitation_map(emap, base_amp_lpm, base_period_s, target_rel):
     """The relative bound over amplitude x period (:func:`~mpdlib.analysis.identsweeps.excitation_map`)."""
     amps, periods, grid = emap["amplitudes_lpm"], emap["periods_s"], emap["rel"]
@@ -56,6 +60,7 @@ def excitation_map(emap, base_amp_lpm, base_period_s, target_rel):
     return fig
 
 
+@styled
 def amplitude_line(line, thesis_rel, target_rel):
     """The relative bound against the amplitude, sine and square (:func:`~mpdlib.analysis.identsweeps.amplitude_line`).
 
@@ -69,7 +74,7 @@ def amplitude_line(line, thesis_rel, target_rel):
         ax.loglog(fine[1:], line["line_fit"][key], "k:", lw=1, label="straight-line fit estimate (sine)")
         ax.axhline(thesis_rel[key], color="C3", lw=1.2, label="thesis's nominal profile")
         ax.axhline(line["no_excitation_rel"][key], color="C1", ls="--", lw=1, label="q_in constant (priors only)")
-    return _pair(fig, axes, list(TEL_LABEL.values()), "amplitude of q_in [l/min]", target_rel, 7)
+    return _pair(fig, axes, list(TEL_LABEL.values()), "amplitude of q_in [l/min]", target_rel, 9)
 
 
 def _pair(fig, axes, titles, xlabel, target_rel, legend_size):
@@ -85,6 +90,7 @@ def _pair(fig, axes, titles, xlabel, target_rel, legend_size):
     return fig
 
 
+@styled
 def noise(sweep, sigma_bhp_bar, marks, target_rel):
     """The relative bound against the BHP noise (:func:`~mpdlib.analysis.identsweeps.noise_sweep`).
 
@@ -98,9 +104,10 @@ def noise(sweep, sigma_bhp_bar, marks, target_rel):
                 ax.loglog(s_bhp, sweep["rel"][dname, key, sp], color=col, ls=ls, lw=1.3,
                           label=f"σ_pout {sp:g} bar, {TEL_LABEL[key]}")
             ax.plot(sigma_bhp_bar, marks[dname][key], "ko", ms=6, mfc="none")
-    return _pair(fig, axes, list(marks), "σ of BHP [bar]", target_rel, 6)
+    return _pair(fig, axes, list(marks), "σ of BHP [bar]", target_rel, 9)
 
 
+@styled
 def telemetry(sweep, realtime, marks, target_rel):
     """The relative bound against the BHP interval per delay, and along the run (:mod:`~mpdlib.analysis.identsweeps`).
 
@@ -117,18 +124,19 @@ def telemetry(sweep, realtime, marks, target_rel):
         ax.set_xlabel("BHP interval [s]")
         ax.grid(alpha=0.3, which="both")
     axes[0].set_ylabel(REL_LABEL)
-    axes[0].legend(fontsize=7)
+    axes[0].legend()
     for dly, c in realtime["curves"].items():
         axes[2].semilogy(c["t"], c["rel"], lw=1.2, label=f"delay {dly:g} s")
     axes[2].axhline(target_rel, color="0.5", ls="-.", lw=1)
     axes[2].set_xlabel("t [s]")
     axes[2].set_title(f"nominal profile, BHP every {realtime['interval_s']:g} s", fontsize=9)
-    axes[2].legend(fontsize=7)
+    axes[2].legend()
     axes[2].grid(alpha=0.3, which="both")
     fig.tight_layout()
     return fig
 
 
+@styled
 def ratio(sweep, plants, target_rel):
     """The relative bound against the friction-to-hydrostatic ratio (:func:`~mpdlib.analysis.identsweeps.ratio_sweep`).
 
@@ -142,12 +150,12 @@ def ratio(sweep, plants, target_rel):
     for (system, r), col in zip(plants.items(), ("k", "0.4")):
         ax.axvline(100 * r, color=col, lw=1, ls=":")
     for system, r in plants.items():
-        ax.text(100 * r, ax.get_ylim()[1], f" {system.upper()}", fontsize=7, va="top")
+        ax.text(100 * r, ax.get_ylim()[1], f" {system.upper()}", fontsize=8, va="top")
     ax.axhline(target_rel, color="0.5", ls="-.", lw=1)
     ax.set_xlabel("friction at 1000 l/min / hydrostatic BHP [%]")
     ax.set_ylabel(REL_LABEL)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=6, ncol=2, loc="lower left")
+    ax.legend(ncol=2, loc="lower left")
     fig.tight_layout()
     return fig
 
@@ -166,7 +174,7 @@ def final_rows(mc):
 def case_rows(cases, target_rel):
     """Rows of the designs table: name, then σ, relative σ and whether it meets the target, for both telemetries."""
     tc, td = cases["table"]["continuous"], cases["table"]["delayed"]
-    return [[name, f"{sc:.3g}", f"{100 * rc:.2f} %", _yes(rc, target_rel), f"{sd:.3g}", f"{100 * rd:.2f} %",
+    return [[name, fmt(sc), f"{100 * rc:.2f} %", _yes(rc, target_rel), fmt(sd), f"{100 * rd:.2f} %",
              _yes(rd, target_rel)] for name, (sc, rc, _), (sd, rd, _) in zip(cases["names"], tc, td)]
 
 
@@ -181,7 +189,7 @@ def ratio_texts(ratio, plant_ratio, high_flow_rel):
     """The sentences on the friction ratio the constant design needs and on the thesis's 20x high-flow case."""
     from mpdlib.analysis.identsweeps import CONSTANT
     nq, rc = ratio["needed_pct"][CONSTANT, "continuous"], ratio["rel"][CONSTANT, "continuous"]
-    nq_txt = (f"It meets the target only from a ratio of {nq:.3g} %, {nq / (100 * plant_ratio):.0f}× the design "
+    nq_txt = (f"It meets the target only from a ratio of {fmt(nq)} %, {nq / (100 * plant_ratio):.0f}× the design "
               f"plant's." if np.isfinite(nq) else
               f"It stays above the target over the whole range swept ({100 * rc.min():.1f} % at the largest).")
     hf = high_flow_rel

@@ -3,6 +3,7 @@
 import numpy as np
 
 from mpdlib.analysis.otherwells import CASES, CONVERGED_REL
+from mpdlib.report.plotting import styled
 
 
 def table_rows(rows):
@@ -36,8 +37,9 @@ def answer_text(A, rows):
         f"{trend(-A['spearman_share_vs_friction_err'], closer, further)}"
         f" (rank correlation {A['spearman_share_vs_friction_err']:+.1f}); and the BHP error in bar "
         f"{trend(A['spearman_share_vs_bhp_rmse'], 'grows', 'shrinks')} (rank correlation "
-        f"{A['spearman_share_vs_bhp_rmse']:+.1f}), from {d[lo]['wellsim']['delayed']['bhp_rmse_after_300s_bar']:.2f} "
-        f"to {d[hi]['wellsim']['delayed']['bhp_rmse_after_300s_bar']:.2f} bar with BHP every 30 s, 30 s late. "
+        f"{A['spearman_share_vs_bhp_rmse']:+.1f}): its RMSE after the first 300 s, with BHP every 30 s and 30 s "
+        f"late, is {d[lo]['wellsim']['delayed']['bhp_rmse_after_300s_bar']:.2f} bar on {lo} (the smallest share) and "
+        f"{d[hi]['wellsim']['delayed']['bhp_rmse_after_300s_bar']:.2f} bar on {hi} (the largest). "
         f"On the design model F_a converges at normal flow in {len(A['converged_design'])} of {len(rows)} "
         f"(within {100 * CONVERGED_REL:g} %); against the high-fidelity wells the filter settles on a linear factor "
         f"that misses the well's friction at 1000 l/min by {100 * min(errs):.0f}–{100 * max(errs):.0f} % "
@@ -50,6 +52,7 @@ def answer_text(A, rows):
         f"(rank correlation {A['spearman_share_vs_bhp_rmse']:+.1f}); see the table.")
 
 
+@styled
 def figure(rows):
     """BHP error and friction identification against the friction share of BHP, one marker per well and system."""
     import matplotlib.pyplot as plt
@@ -73,9 +76,9 @@ def figure(rows):
     for ax in axes:
         for i in order:
             ax.annotate(f"{rows[i]['well']} {rows[i]['system'].upper()}", (share[i], ax.get_lines()[0].get_ydata()[
-                list(order).index(i)]), fontsize=6, xytext=(3, 3), textcoords="offset points")
+                list(order).index(i)]), fontsize=8, xytext=(3, 3), textcoords="offset points")
         ax.set_xlabel("friction at 1000 l/min / hydrostatic BHP [%]")
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
+        ax.legend()
     fig.tight_layout()
     return fig

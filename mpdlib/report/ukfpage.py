@@ -12,6 +12,7 @@ import numpy as np
 
 from mpdlib.analysis.filtercompare import FILTERS, PLANTS, TELEMETRY
 from mpdlib.report.tables import markdown_table
+from mpdlib.report.plotting import styled
 
 STAT_LABELS = [("bhp_rmse_bar", "BHP RMSE, whole run"), ("bhp_rmse_after300_bar", "BHP RMSE after 300 s"),
                ("bhp_max_low_flow_bar", "max BHP error, q < 400"),
@@ -37,6 +38,7 @@ def _cases():
     return [(pl, tl) for pl in PLANTS for tl in TELEMETRY]
 
 
+@styled
 def _grid_figure(results, seed, draw, ylabel):
     fig, axes = plt.subplots(2, 2, figsize=(10, 5.6), sharex=True)
     for i, pl in enumerate(PLANTS):
@@ -49,7 +51,7 @@ def _grid_figure(results, seed, draw, ylabel):
                 ax.set_ylabel(ylabel)
             if i == 1:
                 ax.set_xlabel("time [s]")
-    axes[0, 0].legend(fontsize=8)
+    axes[0, 0].legend()
     fig.tight_layout()
     return fig
 
@@ -82,6 +84,7 @@ def friction_figure(results, seed):
     return _grid_figure(results, seed, draw, "friction @1000 l/min [bar]")
 
 
+@styled
 def gap_figure(t, gap, floor_pa=1e-9):
     """``|g P_{h rho}| / sigma(p_out)`` per case on a log scale (``gap`` from ``linearisation_gap``).
 
@@ -95,7 +98,7 @@ def gap_figure(t, gap, floor_pa=1e-9):
     ax.axhline(1.0, color="k", ls=":", lw=1)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("|g·P_hρ| / σ(p_out)")
-    ax.legend(fontsize=8)
+    ax.legend()
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     return fig
@@ -125,3 +128,15 @@ def case_names(cases, paired, rel, key="bhp_rmse_after300_bar"):
         out.append(f"{PLANTS[pl]} with {tl} BHP ({paired[c][key]['mean']:+.4f} bar, {100 * rel[c]:+.1f} % of the "
                    f"EKF's RMSE)")
     return "; ".join(out) or "none"
+
+
+def cost_text(timing, slow=None):
+    """The UKF's cost against the EKF's, per step: the range over the cases, their mean (``slow``, default computed)
+    and the design model's continuous case in µs, each number labelled with what it is of."""
+    ratios = [timing[pl, tl, "ukf"] / timing[pl, tl, "ekf"] for pl, tl in _cases()]
+    slow = float(np.mean(ratios)) if slow is None else slow
+    pl, tl = _cases()[0]
+    u, e = 1e6 * timing[pl, tl, "ukf"], 1e6 * timing[pl, tl, "ekf"]
+    return (f"The UKF costs {min(ratios):.1f}–{max(ratios):.1f}× the EKF's time per step in these runs "
+            f"({slow:.1f}× on average over the {len(ratios)} cases; on the {PLANTS[pl]} with {tl} BHP {u:.0f} against "
+            f"{e:.0f} µs, {u / e:.1f}×).")

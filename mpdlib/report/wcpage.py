@@ -7,7 +7,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from mpdlib.analysis.wellconsistency import TELEMETRY, TUNING_LABELS
-from mpdlib.report.tables import markdown_table
+from mpdlib.report.tables import fmt, markdown_table
+from mpdlib.report.plotting import styled
 
 
 def _f(v, d=2):
@@ -28,8 +29,8 @@ def _case_table(summ, band, headers, cells):
 def summary_table(summ, band="all"):
     """One row per case: BHP coverage, ANEES of BHP and of (h, ρ_a), ANIS (each with its steps inside the band)."""
     return _case_table(summ, band, ["BHP in ±2σ", "ANEES BHP", "ANEES (h, ρ_a)", "ANIS per measurement"], lambda b: [
-        _f(b["bhp_coverage_2sigma"]), f"{b['anees_bhp_mean']:.3g} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
-        f"{b['anees_hr_mean']:.3g}", f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)"])
+        _f(b["bhp_coverage_2sigma"]), f"{fmt(b['anees_bhp_mean'])} ({100 * b['anees_bhp_inside_frac']:.0f} %)",
+        fmt(b["anees_hr_mean"]), f"{_f(b['anis_per_dim_mean'])} ({100 * b['anis_inside_frac']:.0f} %)"])
 
 
 def error_table(summ, band="all"):
@@ -49,9 +50,9 @@ def verdict(summ, n_runs):
                 continue
             a, b = th["all"], fb["all"]
             lines.append(f"- **{system.upper()}, {tel} BHP:** the thesis's filter holds the true BHP inside its ±2σ "
-                         f"{100 * a['bhp_coverage_2sigma']:.0f} % of the time (ANEES of BHP {a['anees_bhp_mean']:.3g}, "
+                         f"{100 * a['bhp_coverage_2sigma']:.0f} % of the time (ANEES of BHP {fmt(a['anees_bhp_mean'])}, "
                          f"consistent: 1); with the flow-dependent model-error state {100 * b['bhp_coverage_2sigma']:.0f} % (ANEES "
-                         f"{b['anees_bhp_mean']:.3g}), at a BHP RMSE of {b['bhp_rmse_bar']:.3f} bar against "
+                         f"{fmt(b['anees_bhp_mean'])}), at a BHP RMSE of {b['bhp_rmse_bar']:.3f} bar against "
                          f"{a['bhp_rmse_bar']:.3f} bar.")
     return (f"Over {n_runs} seeds per case, each with its own sensor noise and flow disturbance, on the batched "
             f"filter's incompressible model (the chapters' default adds the compressible model to the same tuning, "
@@ -72,11 +73,12 @@ def why_not(summ):
             f"the seeds) makes up to {100 * mis:.0f} % of the BHP RMSE, so the average of e²/σ² over 200 seeds follows "
             f"the mismatch's own time course instead of scattering inside the narrow band around 1: at most "
             f"{100 * inside:.0f} % of the steps fall inside it, even where its time average is close to 1. The NEES "
-            f"of (h, ρ_a) is at least {hr:.3g} (consistent: 2): h and ρ_a carry the model's mismatch as a bias of "
+            f"of (h, ρ_a) is at least {fmt(hr)} (consistent: 2): h and ρ_a carry the model's mismatch as a bias of "
             f"many of their σ. The model-error state is in BHP only, so these two states stay over-confident: they "
             f"are model-compensating parameters, not measurements of the level and the density.")
 
 
+@styled
 def anees_figure(cases):
     """ANEES of BHP over time, one panel per (system, telemetry), one line per tuning, with the 95 % band."""
     from mpdlib.analysis.wellconsistency import over_time
@@ -95,7 +97,7 @@ def anees_figure(cases):
         ax.set_title(f"{system.upper()}, {tel} BHP", fontsize=10)
         ax.set_ylim(1e-2, 1e4)
         ax.grid(True, which="major", alpha=0.3)
-    axes[0].legend(fontsize=8, loc="upper right")
+    axes[0].legend(loc="upper right")
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
     return fig

@@ -1,5 +1,7 @@
 """The well-model chapter's sentences and tables that depend on its numbers."""
 
+from mpdlib.report.tables import fmt
+
 
 def pump_stop_sentences(stop, t_end, t_restart, p0_bar):
     """The pump-stop paragraph's variable parts, from :func:`mpdlib.analysis.verification.pumpstop.pump_stop_summary`.
@@ -25,7 +27,7 @@ def pump_stop_sentences(stop, t_end, t_restart, p0_bar):
                  f"falls below the rig pressure ({p0_bar:g} bar), to the gas above the drained string")
     if max(abs(ta["bhp_after_bar"]), abs(to["bhp_after_bar"])) < 0.01:
         tail = (f"At the end of the run the BHP is back at its value before the stop, to "
-                f"{abs(ta['bhp_after_bar']):.1e} bar (AGR) and {abs(to['bhp_after_bar']):.1e} bar (ORS).")
+                f"{fmt(abs(ta['bhp_after_bar']), 2)} bar (AGR) and {fmt(abs(to['bhp_after_bar']), 2)} bar (ORS).")
     else:
         tail = (f"At the end of the run, {t_end - t_restart:g} s after the restart command, the BHP is still "
                 f"{ta['bhp_after_bar']:+.3f} bar (AGR) and {to['bhp_after_bar']:+.3f} bar (ORS) from its value "

@@ -267,6 +267,16 @@ def well_spec(cfg):
     return load_well(cfg.well, cfg.well_overrides)
 
 
+def run_well(cfg):
+    """The well's fields as the run uses them (edge units): the well file's, with ``mud_rho_ref_kgm3`` applied."""
+    edge = well_spec(cfg).edge()
+    if cfg.mud_rho_ref_kgm3 is not None:
+        rho = edge["mud_density_kgm3"]
+        edge["mud_density_kgm3"] = ({**rho, cfg.system: cfg.mud_rho_ref_kgm3} if isinstance(rho, dict)
+                                    else cfg.mud_rho_ref_kgm3)
+    return edge
+
+
 def pump_limit_lpm(cfg):
     """Pump limit of the study, l/min: ``q_max_lpm``, else the well's."""
     return well_spec(cfg).pump_q_max_lpm if cfg.q_max_lpm is None else cfg.q_max_lpm
@@ -420,7 +430,7 @@ def run_control(**params):
     if plan is not None:
         params.update(plan_lead_s=plan.lead, plan_ramp_s=plan.ramp, plan_duration_s=plan.duration)
     m = control_metrics(tab, cfg, setpoint_changes(cfg, ramped), main_pump_knots(cfg, plan))
-    return ControlResult(tab, m, params, well_spec(cfg).edge(), plan)
+    return ControlResult(tab, m, params, run_well(cfg), plan)
 
 
 CONTROL_COLUMNS = ("t_s ref_bar target_bar bhp_true_bar bhp_meas_bar bhp_est_bar bhp_used_bar pout_true_bar h_true_m h_est_m "
