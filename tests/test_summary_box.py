@@ -107,3 +107,13 @@ def test_printed_headings_become_numbered_sections(tmp_path):
     assert all("remove-input" in c.metadata.get("tags", []) for c in cells[1:6] if c.cell_type == "code")
     nbformat.validate(nbformat.read(str(path), as_version=4))
     assert rc.promote_headings(path) == 0
+
+
+def test_the_chapter_kernel_is_not_interrupted_on_shutdown(tmp_path):
+    """jupyter_client interrupts before a shutdown; our kernel manager skips that (a stray KeyboardInterrupt log)."""
+    import asyncio
+    km = _run_chapter().ipc_kernel_manager(str(tmp_path))()
+    with pytest.raises(RuntimeError, match="[Nn]o kernel"):
+        asyncio.run(km._async_interrupt_kernel())            # an interrupt outside shutdown is passed on
+    km.shutting_down = True
+    assert asyncio.run(km._async_interrupt_kernel()) is None

@@ -354,7 +354,8 @@ def ipc_kernel_manager(directory: str):
     """A kernel manager whose kernel talks over IPC sockets in ``directory``, not over local TCP.
 
     The chapter's kernel is private to this process: IPC sockets in a fresh temporary directory keep it
-    so, and the kernel does not warn about unencrypted TCP on every chapter.
+    so, and the kernel does not warn about unencrypted TCP on every chapter. It is not interrupted on
+    shutdown (papermill shuts it down only after the last cell).
     """
     from jupyter_client.manager import AsyncKernelManager
     from traitlets import default
@@ -367,6 +368,14 @@ def ipc_kernel_manager(directory: str):
         @default("ip")
         def _ip_default(self):
             return os.path.join(directory, "kernel")
+
+        async def _async_interrupt_kernel(self):
+            # jupyter_client (8.x) interrupts the kernel before asking it to shut down; a kernel that is done
+            # needs no interrupt, and the SIGINT can land while it still flushes its output, where it prints
+            # "KeyboardInterrupt caught in kernel" into the chapter's log
+            if self.shutting_down:
+                return
+            await super()._async_interrupt_kernel()
 
     return IPCKernelManager
 

@@ -117,8 +117,8 @@ def _fa_normal(m):
     sd = get(m, "nominal-agr", "fqref_std_final_bar") / get(m, "nominal-agr", "fqref_true_final_bar")
     tiny = get(m, "nominal-agr", "variants", "tiny_friction_prior", "fqref_err_final_rel")
     ok = abs(err) < 0.05 and sd < 0.05
-    return (f"friction at 1000 l/min ends {100 * err:+.2f} % off (σ {100 * sd:.2f} %); with σ₀ = 0.1 %: "
-            f"{100 * tiny:+.1f} %", "contradicted" if ok else "confirmed",
+    return (f"at the end of the run the friction at 1000 l/min is {100 * err:+.2f} % off (σ {100 * sd:.2f} %); with "
+            f"σ₀ = 0.1 % it ends {100 * tiny:+.1f} % off", "contradicted" if ok else "confirmed",
             "The flow changes of the profile excite F_a; an initial covariance too small for F_a's size "
             "freezes it, which reproduces the thesis's result." if ok else
             "F_a did not converge in our run either.")

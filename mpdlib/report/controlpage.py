@@ -150,19 +150,20 @@ def summary_items(chapter_id, cfg, metrics, book_dir):
     if cfg.scenario == "tracking":
         e = runs["estimated"]
         ok = e["fraction_outside_2p5_bar"] <= TRACKING_OUTSIDE_MAX
-        return [item(f"A PI loop on estimated BHP tracks set-point changes ({cfg.system.upper()}): outside ±2.5 bar "
-                     f"at most {100 * TRACKING_OUTSIDE_MAX:.0f} % of the time, on a reference the pumps can follow",
+        sec = "8.1" if cfg.system == "agr" else "8.2"
+        return [item(f"Beyond the thesis's steps (section {sec}): does a PI loop on estimated BHP track set-point "
+                     f"changes the pumps can follow ({cfg.system.upper()}), outside ±2.5 bar at most "
+                     f"{100 * TRACKING_OUTSIDE_MAX:.0f} % of the time?",
                      f"outside ±2.5 bar {100 * e['fraction_outside_2p5_bar']:.1f} % of the run "
                      f"({e['time_outside_2p5_bar_s']:.0f} s), max deviation {e['max_abs_dev_bar']:.2f} bar",
                      "it tracks" if ok else "it does not track",
-                     well, "The thesis's own steps ask more than the pumps can give; see below.",
-                     "8.1" if cfg.system == "agr" else "8.2")]
+                     well, "The thesis's own steps ask more than the pumps can give; see below.")]
     key = "planned_estimated_gated" if "planned_estimated_gated" in runs else "estimated_gated"
     d = runs[key]["max_abs_dev_bar"]
     ok = d <= cfg.conn_band_bar
     how = "the planned connection" if key.startswith("planned") else "the thesis's PI"
-    return [item(f"A pipe connection (the main pump to zero and back) on estimated BHP, with no mud pulse below "
-                 f"{cfg.bhp_min_flow_lpm:g} l/min, stays within ±{cfg.conn_band_bar:g} bar ({cfg.system.upper()})",
+    return [item(f"Does a pipe connection (the main pump to zero and back) on estimated BHP, with no mud pulse below "
+                 f"{cfg.bhp_min_flow_lpm:g} l/min, stay within ±{cfg.conn_band_bar:g} bar ({cfg.system.upper()})?",
                  f"{how}: at most {d:.2f} bar off the set point", "within the band" if ok else "outside the band",
-                 well, "The thesis ran its connection on ORS only; this is the same test on "
-                 f"{cfg.system.upper()}." if cfg.system == "agr" else "", "8.2" if cfg.system == "ors" else "")]
+                 well, "The thesis ran its connection (section 8.2) on ORS only, with no band to keep; the band is "
+                       "this book's test.")]
