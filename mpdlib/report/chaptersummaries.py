@@ -32,8 +32,10 @@ def well_model(m, target_bar):
                  f"calibrated BHP within {CALIBRATION_OK_BAR:g} bar.", "7")]
 
 
-def pressure_drop(summary, window_bar=2.5):
+def pressure_drop(summary, window_bar=None):
     """The pressure-drop chapter: the simplified model's BHP against our well's, seawater and air in the riser."""
+    from mpdlib.report.estimationpage import WINDOW_BAR
+    window_bar = WINDOW_BAR if window_bar is None else window_bar
     a, o = summary["agr"], summary["ors"]
     worst = max(abs(a["dbhp_mudlog_bar"]), abs(o["dbhp_mudlog_bar"]))
     fitted = max(a["max_abs_dbhp_fitted_bar"], o["max_abs_dbhp_fitted_bar"])
@@ -43,9 +45,9 @@ def pressure_drop(summary, window_bar=2.5):
                  f"{a['dbhp_mudlog_bar']:+.1f} bar (seawater) and {o['dbhp_mudlog_bar']:+.1f} bar (air) off our well's "
                  f"(simplified minus high-fidelity); with ρ_a fitted, at most {fitted:.1f} bar off over all flows",
                  "the mud-log model misses the window" if worst > window_bar else "the mud-log model is inside the window",
-                 WELL, f"Compressibility ({a['compressibility_bar']:+.0f} / {o['compressibility_bar']:+.0f} bar) and "
-                       f"temperature ({a['temperature_bar']:+.0f} / {o['temperature_bar']:+.0f} bar) nearly cancel; "
-                       f"the window is ±{window_bar:g} bar.")]
+                 WELL, f"Compressibility ({abs(a['compressibility_bar']):.0f} / {abs(o['compressibility_bar']):.0f} bar) "
+                       f"and temperature ({abs(a['temperature_bar']):.0f} / {abs(o['temperature_bar']):.0f} bar) act in "
+                       f"opposite directions and largely cancel; the window is ±{window_bar:g} bar.")]
 
 
 def other_wells(A, n_rows):
@@ -73,8 +75,10 @@ def ukf_vs_ekf(h):
                  "nearly linear over one step, so the EKF's linearisation loses nothing.")]
 
 
-def monte_carlo(summary, efficient=1.2):
-    """The Monte-Carlo chapter: is the EKF's friction error near the Cramér–Rao bound, is its σ honest?"""
+def monte_carlo(summary):
+    """The Monte-Carlo chapter: is the EKF's friction error near the Cramér–Rao bound (the rule of
+    :func:`mpdlib.report.mcpage.efficiency_word`)?"""
+    from mpdlib.report.mcpage import EFFICIENT_RATIO, efficiency_word
     out = []
     for case, s in summary.items():
         if "/ default" not in case:
@@ -82,10 +86,9 @@ def monte_carlo(summary, efficient=1.2):
         r = s["friction_rmse_final_bar"] / s["crlb_plant_final_bar"]
         out.append(item(f"Beyond the thesis: is the EKF's friction error near the best possible, {case.split(' / ')[0]}?",
                         f"friction RMSE at the end {s['friction_rmse_final_bar']:.4f} bar over the seeds, Cramér–Rao "
-                        f"bound {s['crlb_plant_final_bar']:.4f} bar ({r:.2f}×); mean NIS per dimension "
-                        f"{s['nis_mean_per_dim']:.2f}", "close to efficient" if r <= efficient else
-                        f"{r:.1f}× the bound", ANALYTIC + " and " + DESIGN,
-                        f"Close to efficient means within {efficient:g}× the bound."))
+                        f"bound of the true plant {s['crlb_plant_final_bar']:.4f} bar ({r:.2f}×); mean NIS per "
+                        f"dimension {s['nis_mean_per_dim']:.2f}", efficiency_word(r), ANALYTIC + " and " + DESIGN,
+                        f"Close to efficient means within {EFFICIENT_RATIO:g}× the bound."))
     return out
 
 
@@ -95,6 +98,7 @@ TUNING_NAMES = {"thesis": "the thesis's filter", "bias": "the model-error state"
 
 def consistency(summ, telemetry="mud pulse"):
     """The consistency chapter: does the BHP ±2σ band hold against our well, per system and tuning (mud pulse)?"""
+    from mpdlib.report.estimationpage import COVERAGE_OK
     out = []
     for system in ("agr", "ors"):
         cases = {tun: c["all"]["bhp_coverage_2sigma"] for (s, tel, tun), c in summ.items()
@@ -105,8 +109,8 @@ def consistency(summ, telemetry="mud pulse"):
         out.append(item(f"Can the operator trust the BHP ±2σ band against the well ({system.upper()}, BHP every 30 s, "
                         f"30 s late)?", "true BHP inside ±2σ " + ", ".join(
                             f"{100 * c:.0f} % of the time with {TUNING_NAMES.get(tun, tun)}" for tun, c in cases.items()),
-                        f"the band holds with {TUNING_NAMES.get(best, best)}" if cases[best] >= 0.9 else "the band does not hold",
-                        WELL, "A consistent band covers 95 %; below 90 % it is over-confident."))
+                        f"the band holds with {TUNING_NAMES.get(best, best)}" if cases[best] >= COVERAGE_OK else "the band does not hold",
+                        WELL, f"A consistent band covers 95 %; below {100 * COVERAGE_OK:.0f} % it is over-confident."))
     if not out:
         raise ValueError(f"consistency summary: no case with telemetry={telemetry!r} in {sorted(summ)}")
     return out
