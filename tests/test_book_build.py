@@ -196,6 +196,10 @@ def test_failing_notebook_exits_nonzero_and_unpublishes(tmp_path):
     assert r.returncode != 0
     assert "ValueError" in r.stderr and "deliberate-failure-marker" in r.stderr
     assert "inner()" in r.stderr  # the notebook's traceback, not just the message
+    last = [ln for ln in r.stderr.splitlines() if ln.startswith("run_chapter: bad: ValueError")]
+    assert last and "deliberate-failure-marker" in last[0] and "full traceback in" in last[0]   # one line
+    log = Path(last[0].split("full traceback in ")[1])
+    assert "inner()" in log.read_text() and "deliberate-failure-marker" in log.read_text()
     for p in stale:
         assert not p.exists(), f"{p} left behind"
     assert not list(book.glob(".*.tmp.ipynb"))

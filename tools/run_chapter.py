@@ -536,19 +536,38 @@ def remove_outputs(cid: str, book_dir: Path, build_dir: Path) -> None:
             print(f"run_chapter: removed {p}", file=sys.stderr)
 
 
-def print_failure(cid: str, exc: BaseException) -> None:
+TRACEBACK_TAIL = 30   # lines of a failed chapter's traceback shown in the terminal; the log file has all
+
+
+def print_failure(cid: str, exc: BaseException, log: Path | None = None) -> None:
+    """Report a failed chapter: the end of its traceback, then one line with the error, and the log file.
+
+    The whole traceback (the notebook's, for an error in a cell) goes to ``log``; the terminal gets its last
+    :data:`TRACEBACK_TAIL` lines, which hold the failing frame, and the error in one line at the end.
+    """
+    import traceback
+
     bar = "=" * 78
-    print(f"\n{bar}\nchapter '{cid}' FAILED", file=sys.stderr)
     tb = getattr(exc, "traceback", None)  # papermill.PapermillExecutionError
     if tb:
         cell = getattr(exc, "exec_count", None)
-        print(f"notebook traceback (cell [{cell}]):\n", file=sys.stderr)
-        print(ANSI.sub("", "\n".join(tb)), file=sys.stderr)
+        text = f"notebook traceback (cell [{cell}]):\n\n" + ANSI.sub("", "\n".join(tb))
+        one = f"{getattr(exc, 'ename', type(exc).__name__)}: {getattr(exc, 'evalue', exc)} (cell [{cell}])"
     else:
-        import traceback
-
-        traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
-    print(bar, file=sys.stderr)
+        text = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        one = f"{type(exc).__name__}: {exc}"
+    lines = text.rstrip().split("\n")
+    shown = lines if len(lines) <= TRACEBACK_TAIL else ["...", *lines[-TRACEBACK_TAIL:]]
+    where = ""
+    if log is not None:
+        try:
+            log.parent.mkdir(parents=True, exist_ok=True)
+            log.write_text(text + "\n")
+            where = f"; full traceback in {log}"
+        except OSError:
+            pass
+    print(f"\n{bar}\nchapter '{cid}' FAILED\n" + "\n".join(shown) + f"\n{bar}", file=sys.stderr)
+    print(f"run_chapter: {cid}: {one}{where}", file=sys.stderr)
 
 
 def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
@@ -634,7 +653,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         seconds = time.perf_counter() - t0
         tmp.unlink(missing_ok=True)
         record.unlink(missing_ok=True)
-        print_failure(cid, exc)
+        print_failure(cid, exc, build_dir / "logs" / f"{cid}.log")
         if overrides and target.exists():   # a rerun with overrides that fails leaves the good page alone
             print(f"run_chapter: {cid}: the previous page, notebook and data are kept", file=sys.stderr)
         else:                               # a studies-file run that fails is not published
