@@ -37,6 +37,18 @@
 # The top-level targets run the generator first and then sub-makes that read the
 # fresh fragment.
 #
+# The generator also checks, before any chapter runs (a few seconds, silent when all
+# is well): every entry of the studies file against its notebook's parameters (names,
+# and values against the schema its parameters cell names), so a bad value stops make
+# at once with one "error:" line per bad entry naming the chapter, the field, the value
+# and the allowed range; and every executed chapter's book/<id>.metrics.json: one that
+# is missing or unreadable (not JSON, or no "metrics", e.g. cut short by a killed run)
+# dates the chapter's notebook 1970, with one line naming the file, so this make runs
+# it again (and the chapters that read it; `make -n`, which does not run the
+# generator, does not show these).  Chapters write their metrics and results files
+# all or nothing (a temporary file renamed into place), so a killed run leaves the
+# previous file or none, never half of one.
+#
 #   make -n -W mpdlib/report/plotting.py book   which chapters an edit would re-run
 #
 # BOOK, BUILD and STUDIES can be set on the command line (the tests point them at
@@ -219,4 +231,4 @@ check-html: $(VENV_STAMP)
 # --------------------------------------------------------------------------- clean
 clean:
 	rm -rf $(BUILD) $(BOOK)/_build $(BOOK)/_toc.yml
-	rm -f $(BOOK)/*.ipynb $(BOOK)/.*.tmp.ipynb $(BOOK)/*.results.csv $(BOOK)/*.metrics.json
+	rm -f $(BOOK)/*.ipynb $(BOOK)/.*.tmp.ipynb $(BOOK)/.*.tmp $(BOOK)/*.results.csv $(BOOK)/*.metrics.json

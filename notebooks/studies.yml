@@ -258,6 +258,11 @@ chapters:
     notebook: consistency-wellsim.md
     parameters: {}
     smoke: {n_seeds: 5, t_end_s: 400.0, wellsim_cells: 30}
+  sensor-faults:
+    title: "Sensor faults: NaN, inf, a spike, a stuck p_out, a sign-flipped flow and mis-stamped packets, survived and flagged"
+    notebook: sensor-faults.md
+    parameters: {}
+    smoke: {systems: [agr], t_end_s: 2600.0, wellsim_cells: 30, unguarded: false}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md
@@ -285,4 +290,4 @@ parts:
     chapters: [control-tracking-agr, control-tracking-ors, control-connection-ors, control-connection-agr,
                control-summary]
   - caption: "Beyond the thesis"
-    chapters: [other-wells, ukf-vs-ekf, identifiability, monte-carlo, consistency-wellsim]
+    chapters: [other-wells, ukf-vs-ekf, identifiability, monte-carlo, consistency-wellsim, sensor-faults]

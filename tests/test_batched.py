@@ -247,9 +247,13 @@ def _same_tables(batch, r, study, tol=TOL):
          plant_sigma_rho_kgm3=0.01),
 ], ids=["agr-continuous", "ors-delayed-gated"])
 def test_one_run_equals_run_study(params):
-    """run_batch with seeds [s] reproduces run_study(seed=s): the same noise streams, the same filter."""
+    """run_batch with seeds [s] reproduces run_study(seed=s): the same noise streams, the same filter.
+
+    A batch runs without the live-data guard (mpdlib.studies.build.uses_guard), so the single run it
+    equals is the unguarded one (tests/test_faults.py: a fault-free guarded run equals it too).
+    """
     batch = run_batch(seeds=[3], **params)
-    _same_tables(batch, 0, run_study(seed=3, **params))
+    _same_tables(batch, 0, run_study(seed=3, guard="off", **params))
 
 
 def test_each_seed_of_a_batch_equals_its_run_study():
@@ -258,7 +262,7 @@ def test_each_seed_of_a_batch_equals_its_run_study():
     seeds = [1, 2, 5, 8, 13]
     batch = run_batch(StudyConfig.from_params(**params), seeds)
     for r, s in enumerate(seeds):
-        _same_tables(batch, r, run_study(seed=s, **params))
+        _same_tables(batch, r, run_study(seed=s, guard="off", **params))
     assert len({float(batch.columns["h_true_m"][r, -1]) for r in range(len(seeds))}) == len(seeds)
 
 

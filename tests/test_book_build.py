@@ -154,8 +154,8 @@ def test_kernel_is_this_venv_and_parameters_are_injected(tmp_path):
     write_notebook(nbdir / "t.md", """\
         import json, os, sys
         with open(os.path.join(out_dir, chapter_id + ".metrics.json"), "w") as f:
-            json.dump({"prefix": sys.prefix, "executable": sys.executable, "cwd": os.getcwd(),
-                       "n": n, "label": label, "scale": scale, "out_dir": out_dir}, f)
+            json.dump({"metrics": {"prefix": sys.prefix, "executable": sys.executable, "cwd": os.getcwd(),
+                                   "n": n, "label": label, "scale": scale, "out_dir": out_dir}}, f)
         """)
     studies = nbdir / "studies.yml"
     write_studies(studies, {"probe": {"title": "Probe", "notebook": "t.md",
@@ -163,7 +163,7 @@ def test_kernel_is_this_venv_and_parameters_are_injected(tmp_path):
     r = run_chapter("probe", tmp_path, "--params", "n=7", studies=studies)
     assert r.returncode == 0, r.stderr
     book = tmp_path / "book"
-    got = json.loads((book / "probe.metrics.json").read_text())
+    got = json.loads((book / "probe.metrics.json").read_text())["metrics"]
     assert got["prefix"] == sys.prefix, "the python3 kernel is not this environment's python"
     assert got["n"] == 7 and got["label"] == "b" and got["scale"] == 2.5
     assert got["out_dir"] == str(book.resolve())

@@ -346,7 +346,7 @@ def test_setup_params_experiment_and_wave():
     S = idf.Setup(t_end_s=600.0, sigma_bhp_bar=0.4)
     assert S.params(bhp_interval_s=30.0) == dict(system="agr", t_end_s=600.0, q_max_lpm=2000.0, sigma_pout_bar=0.05,
                                                  sigma_bhp_bar=0.4, well="thesis", well_overrides={},
-                                                 bhp_interval_s=30.0)
+                                                 guard="off", bhp_interval_s=30.0)
     e = S.experiment(**idf.TELEMETRY["delayed"])
     assert e.q_std[0] > 0 and e.q_std[2] == 0                          # "plant" noise: level only
     assert [c.sigma for c in e.channels] == [units.bar_to_pa(0.05), units.bar_to_pa(0.4)]

@@ -292,3 +292,19 @@ def test_every_figure_of_a_notebook_shows_not_only_the_first(tmp_path):
     NotebookClient(nb, kernel_name="python3", cwd=str(tmp_path), timeout=120).execute()
     shown = [sum("image/png" in o.get("data", {}) for o in c.outputs) for c in nb.cells]
     assert shown == [0, 1, 1, 1]
+
+
+# --------------------------------------------------------------------------- the live-data guard's flags
+def test_pressure_errors_tick_the_guards_flags_only_where_there_are_some():
+    tab = table()
+    for key in ("pout_rejected", "bhp_rejected", "packets_dropped", "flow_flagged", "pout_stuck", "nis_alarm"):
+        tab[key] = np.zeros(len(tab["t_s"]))
+    fig = plotting.pressure_errors(tab)                  # a guarded fault-free run: no ticks, no legend entries
+    assert not [ln for ax in fig.axes for ln in ax.lines if ln.get_gid() == "guard-flag"]
+    assert not any(t.startswith("guard:") for t in _legend_texts(fig))
+    tab["pout_rejected"][[600, 601]] = 1
+    tab["flow_flagged"][900:1200] = 1
+    fig = plotting.pressure_errors(tab)
+    ticks = [ln for ln in fig.axes[1].lines if ln.get_gid() == "guard-flag"]
+    assert [len(ln.get_xdata()) for ln in ticks] == [2, 300] and list(ticks[0].get_xdata()) == [600.0, 601.0]
+    assert {"guard: p_out refused", "guard: flow held"} <= set(_legend_texts(fig))

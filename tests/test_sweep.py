@@ -45,6 +45,15 @@ def lines(path):
         return f.read().splitlines()
 
 
+@pytest.fixture(scope="module", autouse=True)
+def pinned_code_version():
+    """One code version for the whole module: rows of another one are run again on resume (tested in
+    tests/test_half_written.py), and the checkout may be edited while these tests run."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sweep.execute, "code_hash", lambda: "7e57c0de7e57")
+        yield
+
+
 @pytest.fixture(scope="module")
 def client():
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
@@ -245,8 +254,12 @@ def test_package_reexports_the_current_studies_and_hashes_all_of_mpdlib():
     from mpdlib.studies.sweep import STUDIES
     assert STUDIES == sweep.grid.STUDIES
     root = Path(mpdlib.__file__).resolve().parent             # the whole package, not just mpdlib/studies
+    files = sorted((p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                    and not any(part.startswith(".") for part in p.relative_to(root).parts)
+                    and not p.name.endswith((".pyc", ".pyo", "~"))), key=lambda p: p.relative_to(root).as_posix())
+    assert any(p.suffix == ".yml" for p in files)              # its data files (the wells) count too
     h = hashlib.sha256()
-    for p in sorted(root.rglob("*.py")):
-        h.update(str(p.relative_to(root)).encode())
+    for p in files:
+        h.update(p.relative_to(root).as_posix().encode())
         h.update(p.read_bytes())
     assert sweep.code_hash() == h.hexdigest()[:12]

@@ -24,6 +24,12 @@ so that no stale page is published, and the exit status is 1.
 A run with ``--params`` overrides leaves the executed notebook dated 1970, so the
 next ``make book`` re-executes it from the studies entry alone.
 
+A run that leaves a ``<id>.metrics.json`` that is no chapter metrics file (not JSON,
+or no ``"metrics"``: see ``studies.metrics_problem``) fails like a failing cell.  The
+timing record ``<build-dir>/times/<id>.json`` notes whether the run left a metrics
+file (``metrics_file``): ``tools/studies.py generate`` re-runs a chapter whose
+metrics file has gone missing or been cut short since, unless it writes none.
+
 Dependencies: a last cell, appended to the notebook before it runs, records which
 files under the repository's ``mpdlib/`` the kernel imported (``sys.modules``).
 After a successful run (with or without overrides) they are written, atomically and
@@ -38,6 +44,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as _dt
+import io
 import json
 import os
 import re
@@ -80,10 +87,20 @@ def notebook_parameters(nb) -> dict:
     except SyntaxError as exc:
         raise S.StudiesError(f"cannot parse the notebook's parameters cell: {exc}") from None
     names: dict = {}
+    # the lines split once, as ast.get_source_segment splits them (which would split them again for
+    # every name: seconds for the 31 entries tools/studies.py generate checks)
+    lines = io.StringIO(source, newline="").readlines()
+
+    def segment(node):
+        first, last = node.lineno - 1, node.end_lineno - 1
+        if first == last:
+            return lines[first].encode()[node.col_offset:node.end_col_offset].decode()
+        return "".join([lines[first].encode()[node.col_offset:].decode(), *lines[first + 1:last],
+                        lines[last].encode()[:node.end_col_offset].decode()])
 
     def add(target, value):
         if isinstance(target, ast.Name):
-            names[target.id] = ast.get_source_segment(source, value) if value else None
+            names[target.id] = segment(value) if value else None
         elif isinstance(target, (ast.Tuple, ast.List)):
             for elt in target.elts:
                 add(elt, None)
@@ -339,6 +356,21 @@ def _git(*args: str) -> str:
         return ""
 
 
+def entry_parameters(cid: str, entry: dict, nb, studies: Path) -> tuple[dict, dict]:
+    """(the names the notebook's parameters cell defines, the entry's parameters ready to validate).
+
+    ``well.<field>`` entries folded into ``well_overrides``, the names checked against
+    the cell, a relative ``well`` file anchored at the studies file's directory; a
+    :class:`studies.StudiesError` names what is wrong.  Shared with ``tools/studies.py
+    generate``, which checks every entry this way before any chapter runs.
+    """
+    allowed = notebook_parameters(nb)
+    origin = f"studies file {Path(studies).name}"
+    params = fold_well_fields(entry["parameters"], allowed, origin, cid)
+    check_names(params, allowed, origin, cid)
+    return allowed, anchor_well_path(params, Path(studies).parent, origin, cid)
+
+
 def validate(nb, params: dict) -> None:
     """Validate ``params`` against the schema the notebook's parameters cell names (ValueError naming the field,
     its value and the allowed range); a notebook without a schema is not checked here."""
@@ -536,6 +568,10 @@ def remove_outputs(cid: str, book_dir: Path, build_dir: Path) -> None:
             print(f"run_chapter: removed {p}", file=sys.stderr)
 
 
+class UnreadableOutput(Exception):
+    """The chapter ran, but left a metrics file that is no chapter metrics file (not JSON, no "metrics")."""
+
+
 TRACEBACK_TAIL = 30   # lines of a failed chapter's traceback shown in the terminal; the log file has all
 
 
@@ -596,9 +632,7 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
     check_names(overrides, allowed, "command line", cid)
     overrides = anchor_well_path(overrides, Path.cwd(), "command line", cid)
     try:
-        entry_params = fold_well_fields(entry["parameters"], allowed, f"studies file {studies.name}", cid)
-        check_names(entry_params, allowed, f"studies file {studies.name}", cid)
-        entry_params = anchor_well_path(entry_params, studies.parent, f"studies file {studies.name}", cid)
+        _, entry_params = entry_parameters(cid, entry, nb, studies)
     except S.StudiesError:
         # ... but a chapter whose studies entry cannot run is not published
         remove_outputs(cid, book_dir, build_dir)
@@ -649,6 +683,10 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
                 cwd=str(source.parent), progress_bar=False, log_output=log_output,
                 kernel_manager_class=ipc_kernel_manager(kernel_dir),
             )
+        metrics = book_dir / f"{cid}.metrics.json"
+        problem = S.metrics_problem(metrics)
+        if problem not in (None, "missing"):   # make would re-run it for ever: a failed chapter
+            raise UnreadableOutput(f"the chapter wrote {metrics}, which is not a chapter metrics file: {problem}")
     except BaseException as exc:  # noqa: BLE001 (includes KeyboardInterrupt)
         seconds = time.perf_counter() - t0
         tmp.unlink(missing_ok=True)
@@ -683,6 +721,8 @@ def run(cid: str, overrides: dict, studies: Path, notebooks_dir: Path,
         "seconds": round(seconds, 2),
         "finished": _dt.datetime.now().strftime("%Y-%m-%d %H:%M:%S"),
         "overrides": {k: str(v) for k, v in overrides.items()},
+        # tools/studies.py generate re-runs the chapter when this file goes missing or is cut short
+        "metrics_file": (book_dir / f"{cid}.metrics.json").is_file(),
     }, indent=1) + "\n")
     print(f"run_chapter: {cid}: executed in {seconds:.1f} s -> {target}", flush=True)
     return 0

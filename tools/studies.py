@@ -20,7 +20,18 @@ build-system files that follow from it:
       studies file's ``parts:`` list (the sidebar's groups);
     * removes the executed notebook, results, page, stamps and dependency file of
       chapters that are no longer in the studies file (no stale page is ever
-      published).
+      published);
+    * first, before it writes anything, validates every entry against its
+      notebook's parameters (:func:`check_parameters`: the names against the
+      ``parameters`` cell, the values against the schema that cell names, as
+      ``tools/run_chapter.py --check`` does): a bad entry is one ``error:`` line
+      naming the chapter, the field, the value and the allowed range, and exit
+      status 2, before any chapter runs;
+    * last, dates 1970 the executed notebook of every chapter whose metrics file
+      (``book/<id>.metrics.json``) is missing or unreadable (not JSON, or no
+      ``"metrics"``), with one line naming the file, so that make runs it again
+      (:func:`check_metrics`; not for a chapter whose last run wrote no metrics
+      file).
 
     The ``.py`` files of ``mpdlib/`` a chapter depends on are the ones its kernel
     imported, recorded by ``tools/run_chapter.py`` after each successful run in
@@ -49,6 +60,9 @@ from pathlib import Path
 
 import yaml
 
+if __name__ == "__main__":   # tools/run_chapter.py imports this file as `studies`: one module, one StudiesError
+    sys.modules.setdefault("studies", sys.modules[__name__])
+
 REPO = Path(__file__).resolve().parent.parent
 DEFAULT_STUDIES = REPO / "notebooks" / "studies.yml"
 DEFAULT_BOOK = REPO / "book"
@@ -62,6 +76,14 @@ CHAPTER_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_-]*$")
 
 class StudiesError(Exception):
     """A problem with the studies file (printed without a traceback)."""
+
+
+class BadEntries(StudiesError):
+    """Entries of the studies file their notebooks refuse: one line each (printed as ``error: <line>``)."""
+
+    def __init__(self, lines):
+        super().__init__("\n".join(lines))
+        self.lines = list(lines)
 
 
 # ---------------------------------------------------------------------------
@@ -401,12 +423,114 @@ def chapter_outputs(cid: str, book_dir: Path) -> list[Path]:
     ]
 
 
+# ---------------------------------------------------------------------------
+# checks: the entries' parameters, the chapters' metrics files
+# ---------------------------------------------------------------------------
+def check_parameters(chapters: dict, studies: Path, notebooks_dir: Path) -> list[str]:
+    """One line per entry whose parameters its notebook refuses; ``[]`` when all are fine.
+
+    What ``tools/run_chapter.py --check`` checks before a chapter runs, for the entry
+    alone (no overrides): the names against the notebook's ``parameters`` cell
+    (``well.<field>`` included), a ``well`` file's existence, and the values against the
+    schema the cell names (:func:`run_chapter.validate`: the line names the field, its
+    value and the allowed range).  Each notebook is read once (jupytext), however many
+    entries use it.  A schema that cannot even be imported (a library module being
+    edited) is not an entry's fault: a warning, and the chapter's own run reports it.
+    """
+    import jupytext
+
+    import run_chapter as R
+
+    notebooks: dict = {}
+    bad = []
+    for cid, entry in chapters.items():
+        path = notebooks_dir / entry["notebook"]
+        if path not in notebooks:
+            notebooks[path] = jupytext.read(path)
+        nb = notebooks[path]
+        try:
+            R.validate(nb, R.entry_parameters(cid, entry, nb, studies)[1])
+        except StudiesError as exc:
+            bad.append(" ".join(str(exc).split()))
+        except ValueError as exc:
+            bad.append(f"chapter {cid!r} (studies file {studies.name}): " + " ".join(str(exc).split()))
+        except Exception as exc:  # noqa: BLE001 (an import error in the library: not the entry's fault)
+            print(f"studies: warning: chapter {cid!r}: its parameters were not checked "
+                  f"({type(exc).__name__}: {exc})", file=sys.stderr)
+    return bad
+
+
+def metrics_problem(path: Path) -> str | None:
+    """Why ``path`` is not a readable chapter metrics file ("missing", "not valid JSON (...)", ...), or None.
+
+    The rule of :func:`mpdlib.report.metricsjson.load_document`: a JSON object with a
+    ``"metrics"`` mapping.
+    """
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return "missing"
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        return f"not valid JSON ({exc})"
+    if not isinstance(doc, dict) or not isinstance(doc.get("metrics"), dict):
+        return 'no "metrics" mapping'
+    return None
+
+
+def writes_metrics(build_dir: Path, cid: str) -> bool:
+    """Whether the chapter's last run left a metrics file (``metrics_file`` in its times record).
+
+    True without a record (every chapter of the book writes one): then a missing file
+    re-runs it once, and the run records the answer.
+    """
+    try:
+        return bool(json.loads((Path(build_dir) / "times" / f"{cid}.json").read_text()).get("metrics_file", True))
+    except (OSError, ValueError, AttributeError):
+        return True
+
+
+def _shown(path: Path) -> str:
+    """``path`` relative to the repository when it is inside it, else as it is."""
+    try:
+        return str(Path(path).relative_to(REPO))
+    except ValueError:
+        return str(path)
+
+
+def check_metrics(chapters: dict, book_dir: Path, build_dir: Path) -> list[str]:
+    """Make re-run every executed chapter whose metrics file is missing or unreadable; return their ids.
+
+    A chapter's executed notebook (``book/<id>.ipynb``) is dated 1970 (as an override
+    run leaves it), so the next make executes the chapter (and the chapters that read it,
+    ``after:``) again, with one line naming the file.  A chapter that was never executed
+    is out of date anyway; one whose last run wrote no metrics file is not checked
+    (:func:`writes_metrics`).
+    """
+    stale = []
+    for cid in chapters:
+        nb = book_dir / f"{cid}.ipynb"
+        if not nb.is_file() or not writes_metrics(build_dir, cid):
+            continue
+        path = book_dir / f"{cid}.metrics.json"
+        problem = metrics_problem(path)
+        if problem is None:
+            continue
+        os.utime(nb, (0, 0))
+        print(f"studies: {_shown(path)}: {problem}; chapter '{cid}' will be executed again")
+        stale.append(cid)
+    return stale
+
+
 def generate(studies: Path, notebooks_dir: Path, book_dir: Path, build_dir: Path) -> None:
     chapters = load_studies(studies)
     for cid, entry in chapters.items():
         nb = notebooks_dir / entry["notebook"]
         if not nb.is_file():
             raise StudiesError(f"{studies}: chapter {cid!r}: notebook not found: {nb}")
+    bad = check_parameters(chapters, studies, notebooks_dir)   # before anything is written or runs
+    if bad:
+        raise BadEntries(bad)
+    for cid, entry in chapters.items():
         if write_if_different(build_dir / "entries" / f"{cid}.json", entry_text(entry)):
             print(f"studies: entry '{cid}' changed")
     data_files = mpdlib_data_files(REPO)
@@ -417,6 +541,7 @@ def generate(studies: Path, notebooks_dir: Path, book_dir: Path, build_dir: Path
     write_if_different(book_dir / "_toc.yml", toc_yml(chapters, load_parts(studies, chapters)))
     for p in remove_stale(chapters, book_dir, build_dir):
         print(f"studies: removed stale {os.path.relpath(p, REPO)}")
+    check_metrics(chapters, book_dir, build_dir)
 
 
 # ---------------------------------------------------------------------------
@@ -502,6 +627,10 @@ def main(argv=None) -> int:
             generate(studies, notebooks_dir, args.book_dir.resolve(), args.build_dir.resolve())
         else:
             report(studies, args.book_dir.resolve(), args.build_dir.resolve())
+    except BadEntries as exc:
+        for line in exc.lines:
+            print(f"error: {line}", file=sys.stderr)
+        return 2
     except StudiesError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -21,7 +21,6 @@ A claim is judged on the pages it names (``pages``, by default its first chapter
 metrics, for the page's summary box, and :func:`evaluate` all of them for the ledger.
 """
 
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -102,13 +101,18 @@ def get(metrics, chapter, *path):
 
 
 def load_metrics(book_dir, chapters):
-    """Read ``<id>.metrics.json`` of each chapter from ``book_dir``: {chapter: metrics dict}."""
+    """Read ``<id>.metrics.json`` of each chapter from ``book_dir``: {chapter: metrics dict}.
+
+    A chapter without a metrics file is left out (its claims' inputs are then missing); a file
+    that cannot be read (cut short, not a metrics file) raises
+    :class:`~mpdlib.report.metricsjson.MetricsFileError` naming it.
+    """
+    from mpdlib.report.metricsjson import load_document
     out = {}
     for c in chapters:
         path = os.path.join(book_dir, f"{c}.metrics.json")
         if os.path.isfile(path):
-            with open(path) as fh:
-                out[c] = json.load(fh)["metrics"]
+            out[c] = load_document(path)["metrics"]
     return out
 
 

@@ -6,7 +6,8 @@ the comparisons of :data:`COMPARISONS`. Each comparison takes the chapter's
 :class:`EstimationChapter` and its :class:`~mpdlib.studies.estimation.StudyResult`
 and returns plain data: a dict of metrics (written to the chapter's metrics
 file under a stable key) and, for the page, the runs or rows it made. The page's
-text is :mod:`mpdlib.report.estimationpage`'s.
+text is :mod:`mpdlib.report.estimationpage`'s. Every run a comparison makes is
+unguarded (:func:`variant_params`).
 
 ========================  ==================================================================
 name                      what it compares
@@ -34,6 +35,22 @@ from mpdlib.analysis.metrics import maxabs, rmse
 from mpdlib.studies.estimation import StudyConfig, run_study
 from mpdlib.studies.schema import param
 
+def variant_params(p, **changes):
+    """The study parameters of a comparison run: ``p`` with ``changes``, without the live-data guard.
+
+    The comparisons reproduce the thesis's filters and readings, some of them over-confident on
+    purpose (the thesis's tuning against the high-fidelity well, a tiny friction prior, the fresh
+    and pseudo readings of late BHP). The guard's gate and covariance inflation
+    (:mod:`mpdlib.estimation.guard`) would repair the very behaviour they are there to show, so they
+    run unguarded, as the thesis's filter did, and without the chapter's injected faults. The
+    chapter's own run keeps its guard; where a comparison reuses it as a row, in a fault-free chapter
+    it is the same run (the guard refuses nothing there: ``tests/test_faults.py``).
+    """
+    from mpdlib.studies.estimation import GUARD_PARAMS
+    q = {k: v for k, v in {**p, **changes}.items() if k not in GUARD_PARAMS}
+    return {**q, "guard": "off", "faults": []}
+
+
 VARIANT_LABELS = {
     "this": "this chapter's filter",
     "unscaled": "unscaled state",
@@ -54,10 +71,10 @@ def friction_variants(chapter, res):
         return {}, {}
     runs = {"this": res}
     if p["scaled"]:
-        runs["unscaled"] = run_study(**{**p, "scaled": False})
-    runs["tiny_friction_prior"] = run_study(**{**p, "fric_std_rel": 1e-3})
+        runs["unscaled"] = run_study(**variant_params(p, scaled=False))
+    runs["tiny_friction_prior"] = run_study(**variant_params(p, fric_std_rel=1e-3))
     if p["t_end_s"] >= 600:
-        runs["level_steps"] = run_study(**{**p, "flow_profile": "level_steps", "flow_scale": 1.0})
+        runs["level_steps"] = run_study(**variant_params(p, flow_profile="level_steps", flow_scale=1.0))
     return ({"variants": {k: r.metrics for k, r in runs.items()},
              "variant_labels": {k: VARIANT_LABELS[k] for k in runs}}, runs)
 
@@ -96,8 +113,8 @@ def outage_swap(chapter, res):
     p = chapter.study_params()
     other = "bhp" if p["pout_outages_s"] else "pout"
     wins = p["pout_outages_s"] or p["bhp_outages_s"]
-    alt = run_study(**{**p, "pout_outages_s": wins if other == "pout" else [],
-                       "bhp_outages_s": wins if other == "bhp" else []})
+    alt = run_study(**variant_params(p, pout_outages_s=wins if other == "pout" else [],
+                                     bhp_outages_s=wins if other == "bhp" else []))
     mine = max(o["bhp_max_bar"] for o in res.metrics["outages"])
     theirs = max(o["bhp_max_bar"] for o in alt.metrics["outages"])
     return {"outage_comparison": {"this_max_bar": mine, "other_sensor": other, "other_max_bar": theirs}}, alt
@@ -105,7 +122,8 @@ def outage_swap(chapter, res):
 
 def switched_vs_single(chapter, res):
     """The switched bank against a single EKF on the same run."""
-    single = run_study(**{**chapter.study_params(), "estimator_kind": "ekf", "switch_edges_lpm": [400.0, 1100.0]})
+    single = run_study(**variant_params(chapter.study_params(), estimator_kind="ekf",
+                                        switch_edges_lpm=[400.0, 1100.0]))
     return {"single_filter": single.metrics}, single
 
 
@@ -118,8 +136,8 @@ def compressible(chapter, res):
             same = dm == p["design_model"] and bi == p["bhp_interval_s"] and bd == p["bhp_delay_s"]
             kw = {} if dm == "compressible" else {"model_beta_pa": None, "model_alpha_per_k": None,
                                                   "model_tau_s": None}
-            r = res if same else run_study(**{**p, **kw, "design_model": dm, "bhp_interval_s": bi,
-                                              "bhp_delay_s": bd})
+            r = res if same else run_study(**variant_params(p, **kw, design_model=dm, bhp_interval_s=bi,
+                                                            bhp_delay_s=bd))
             mm = r.metrics
             comp[f"{dm}, {label}"] = mm
             rows.append([label, dm, mm["bhp_rmse_bar"], mm["bhp_rmse_high_flow_bar"], mm["bhp_max_high_flow_bar"],
@@ -154,7 +172,7 @@ def tuning(chapter, res):
     for label, kw in TUNING_RUNS.items():
         if kw["design_model"] == "compressible" and (p["estimator_kind"] == "switched" or p["well"] != "thesis"):
             continue
-        runs[label] = res if label == mine else run_study(**tuning_params(p, label), cache=cache)
+        runs[label] = res if label == mine else run_study(**variant_params(tuning_params(p, label)), cache=cache)
     metrics = {label: {k: r.metrics[k] for k in TUNING_KEYS} for label, r in runs.items()}
     out = {"tuning_comparison": metrics}
     th = runs.get(THESIS_FILTER)
@@ -196,7 +214,7 @@ def own_filter(p):
 def fusion_modes(chapter, res):
     """The four fusion modes of late BHP on the chapter's run (:mod:`mpdlib.analysis.fusioncompare`)."""
     from mpdlib.analysis.fusioncompare import best_match, compare_fusion
-    p = tuning_params(chapter.study_params(), THESIS_FILTER)     # the thesis's filter: what section 6.4 describes
+    p = variant_params(tuning_params(chapter.study_params(), THESIS_FILTER))   # the thesis's filter: what 6.4 describes
     p.pop("fusion")
     rows = compare_fusion(p, cache={})
     return {"fusion_comparison": rows, "fusion_best_match": best_match(rows)}, rows

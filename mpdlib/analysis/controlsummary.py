@@ -43,6 +43,9 @@ def load_chapters(out_dir, chapters):
     ------
     FileNotFoundError
         Naming the missing file and the chapter to run first.
+    MetricsFileError
+        Naming a file that cannot be read (cut short, or not a metrics file);
+        see :func:`~mpdlib.report.metricsjson.read_metrics`.
     """
     docs = {}
     for c in chapters:

@@ -239,10 +239,15 @@ class Setup:
         check_positive("sigma_bhp_bar", self.sigma_bhp_bar, "bar")
 
     def params(self, **kw):
-        """:func:`~mpdlib.studies.estimation.run_study` parameters of the base study, overridden by ``kw``."""
+        """:func:`~mpdlib.studies.estimation.run_study` parameters of the base study, overridden by ``kw``.
+
+        The runs are unguarded (``guard = "off"``): they set the plain EKF against its Cramér-Rao bound,
+        and the live-data guard's gate and inflations (:mod:`mpdlib.estimation.guard`) would truncate the
+        errors compared and repair the wrong prior the chapter shows.
+        """
         base = dict(system=self.system, t_end_s=self.t_end_s, q_max_lpm=self.q_max_lpm,
                     sigma_pout_bar=self.sigma_pout_bar, sigma_bhp_bar=self.sigma_bhp_bar, well=self.well,
-                    well_overrides=dict(self.well_overrides or {}))
+                    well_overrides=dict(self.well_overrides or {}), guard="off")
         return {**base, **kw}
 
     def experiment(self, process_noise="plant", **kw):

@@ -198,3 +198,86 @@ def estimation_metrics(tab, steady_window_s=120.0, flow_split_lpm=400.0, low_flo
     m["fqref_true_final_bar"] = float(fq_true)
     m["fqref_err_final_rel"] = float((tab["fqref_est_bar"][-1] - fq_true) / fq_true) if np.isfinite(fq_true) and fq_true else float("nan")
     return m
+
+
+FAULT_FLAGS = {("nan", "pout"): ("pout_reason", 1), ("inf", "pout"): ("pout_reason", 1),
+               ("nan", "bhp"): ("bhp_reason", 1), ("inf", "bhp"): ("bhp_reason", 1),
+               ("spike", "pout"): ("pout_reason", 4), ("stuck", "pout"): ("pout_stuck", None),
+               ("negative_flow", "q_in"): ("flow_flagged", None), ("negative_flow", "q_out"): ("flow_flagged", None),
+               ("negative_flow", "q_fill"): ("flow_flagged", None), ("bad_stamp", "bhp"): ("packets_dropped", None)}
+"""The guard's column that flags each (fault kind, sensor), and the reason code it must hold (None: any non-zero)."""
+
+GUARD_STEP_COLUMNS = ("pout_stuck", "nis_alarm", "flow_flagged", "cov_inflated")
+"""Guard columns counted as steps flagged (``<column>_steps``) by :func:`guard_metrics`."""
+
+
+def guard_metrics(tab):
+    """Steps with each health flag of a guarded run's table (``pout_stuck_steps``, ...; empty without a guard)."""
+    return {f"{c}_steps": int(np.sum(np.asarray(tab[c]) > 0)) for c in GUARD_STEP_COLUMNS if c in tab}
+
+
+def _longest_run(mask, dt):
+    """Length in s of the longest stretch of consecutive True in ``mask``."""
+    best = cur = 0
+    for m in mask:
+        cur = cur + 1 if m else 0
+        best = max(best, cur)
+    return float(best * dt)
+
+
+def fault_metrics(tab, faults, follow_s=600.0, cover_s=120.0, clean=None):
+    """Per injected fault: whether and when the guard flagged it, and the BHP error it left.
+
+    Parameters
+    ----------
+    tab : dict
+        A run's results table (edge units), with the guard's columns if it had one.
+    faults : sequence of dict
+        The faults in edge units (:meth:`mpdlib.sensors.faults.Fault.edge`).
+    follow_s : float
+        How long after the fault's end the BHP error is followed, s.
+    cover_s : float
+        How long after the fault's end the 2-sigma coverage is followed, s.
+    clean : dict, optional
+        The table of the same run without faults (same seed and plant), for the fault's own effect.
+
+    Returns
+    -------
+    list of dict
+        ``kind, sensor, t0_s, t1_s``; ``flagged``, ``first_flag_s`` and ``flag_delay_s`` (from ``t0``;
+        NaN when not flagged or the run had no guard; the flag is the guard column of
+        :data:`FAULT_FLAGS`); ``bhp_max_after_bar``: the largest BHP error from ``t0`` to
+        ``t1 + follow_s``; ``outside_2sigma_after_flag_s``: the longest stretch with
+        ``|error| > 2 sigma`` from the flag (``t0`` if none) to ``t1 + cover_s``, and
+        ``bhp_coverage_2sigma_after`` over that span. With ``clean``: ``bhp_shift_max_bar``, the largest
+        ``|BHP estimate - clean estimate|`` from ``t0`` to ``t1 + follow_s`` (what the fault did), and
+        ``clean_outside_2sigma_s``, the clean run's longest stretch outside its own 2 sigma over the
+        span of ``outside_2sigma_after_flag_s``.
+    """
+    t = np.asarray(tab["t_s"], dtype=float)
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    e = np.asarray(tab["bhp_est_bar"]) - np.asarray(tab["bhp_true_bar"])
+    outside = np.abs(e) > 2.0 * np.asarray(tab["bhp_std_bar"])
+    out = []
+    for f in faults:
+        t0, t1 = float(f["t0_s"]), float(f["t1_s"])
+        col, code = FAULT_FLAGS[(f["kind"], f["sensor"])]
+        span = (t >= t0) & (t <= t1 + follow_s)
+        first = float("nan")
+        if col in tab:
+            v = np.asarray(tab[col])
+            hit = (t >= t0) & ((v == code) if code is not None else (v > 0))
+            if hit.any():
+                first = float(t[np.flatnonzero(hit)[0]])
+        after = (t >= (first if np.isfinite(first) else t0)) & (t <= t1 + cover_s)
+        row = {"kind": f["kind"], "sensor": f["sensor"], "t0_s": t0, "t1_s": t1,
+               "flagged": bool(np.isfinite(first)), "first_flag_s": first, "flag_delay_s": first - t0,
+               "bhp_max_after_bar": maxabs(e[span]),
+               "outside_2sigma_after_flag_s": _longest_run(outside[after], dt),
+               "bhp_coverage_2sigma_after": float(np.mean(~outside[after])) if after.any() else float("nan")}
+        if clean is not None:
+            row["bhp_shift_max_bar"] = maxabs(np.asarray(tab["bhp_est_bar"])[span] - np.asarray(clean["bhp_est_bar"])[span])
+            ec = np.asarray(clean["bhp_est_bar"]) - np.asarray(clean["bhp_true_bar"])
+            row["clean_outside_2sigma_s"] = _longest_run((np.abs(ec) > 2.0 * np.asarray(clean["bhp_std_bar"]))[after], dt)
+        out.append(row)
+    return out

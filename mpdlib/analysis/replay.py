@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from mpdlib import units
-from mpdlib.estimation.fusion import DelayedFusion, horizon_steps
 from mpdlib.studies import build
 from mpdlib.studies.estimation import StudyConfig
 from mpdlib.studies.profiles import make_profile
@@ -76,12 +75,13 @@ def fresh_fusion(cfg):
     """A new filter of study ``cfg`` (a :class:`~mpdlib.studies.estimation.StudyConfig`) in its late-sample fusion.
 
     Built as :func:`~mpdlib.studies.build.build_study` builds it: the design
-    model of the study's well, started at the profile's first main-pump flow.
+    model of the study's well, started at the profile's first main-pump flow,
+    behind the study's live-data guard.
     """
     w = build.well(cfg)
     model = build.design_model(cfg, w)
     q0 = make_profile(cfg.flow_profile, cfg.system, w.q_max, cfg.flow_scale).at(0.0)[0]
-    return DelayedFusion(build.estimator(cfg, model, q0), horizon_steps(cfg.bhp_delay_s, cfg.dt_s), cfg.fusion)
+    return build.fusion(cfg, model, w, build.estimator(cfg, model, q0))
 
 
 def replay(result, n_timed=600, repeats=3, full=True):

@@ -80,6 +80,20 @@ class ScaledFilter:
         """Reset the filter to a :meth:`snapshot`."""
         self.x, self.P, self._q_last = snap[0].copy(), snap[1].copy(), snap[2]
 
+    def inflate(self, A):
+        """Add ``A`` (physical units: a covariance ``(n, n)`` or variances ``(n,)``) to the covariance.
+
+        For :mod:`mpdlib.estimation.guard`: the covariance inflation when a fault is flagged.
+        """
+        A = np.asarray(A, dtype=float)
+        A = np.diag(A) if A.ndim == 1 else A
+        self.P = self.P + A / np.outer(self.scale, self.scale)
+        self.P = 0.5 * (self.P + self.P.T)
+
+    def shift(self, dx):
+        """Add ``dx`` (physical units, ``(n,)``) to the state (:mod:`mpdlib.estimation.guard`)."""
+        self.x = self.x + (np.asarray(dx, dtype=float) / self.scale).reshape(np.shape(self.x))
+
     # --- physical views -------------------------------------------------
     @property
     def x_phys(self):

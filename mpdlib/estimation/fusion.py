@@ -76,6 +76,18 @@ Stamps obey :func:`check_stamp` as for ``"rollback"``; the filter never rolls
 back (``rollbacks`` stays 0). With BHP at every step and on time there is no
 pseudo step, and ``"pseudo"`` equals ``"rollback"`` exactly
 (``tests/test_fusion_pseudo.py`` checks this and the equations above).
+
+Live data
+---------
+Given a :class:`~mpdlib.estimation.guard.Guard` (``guard=``), every step's flows,
+p_out sample and BHP packets are screened before the prediction (bad flows
+held, bad samples treated as missing, mis-stamped packets dropped instead of
+raising), and every real row is gated on its NIS at its own step, once (for a
+late sample: in the rollback's re-run of its stamp step); the step keeps the
+rows fused and the covariance inflations of that step, so a later rollback
+re-runs exactly what the live filter did. Without a guard nothing changes: the
+update with a guard that refuses nothing equals the update without one
+(``tests/test_guard.py``).
 """
 
 import math
@@ -134,12 +146,16 @@ def _runs_with(zm):
 
 
 class _Step:
-    __slots__ = ("prior", "u", "meas", "bhp_post")
+    __slots__ = ("prior", "u", "meas", "bhp_post", "pending", "requests", "inflate", "shift")
 
-    def __init__(self, prior, u):
+    def __init__(self, prior, u, requests=()):
         self.prior, self.u = prior, u  # prior: the filter's snapshot() after predicting into this step
         self.meas = []
         self.bhp_post = None           # pseudo mode: the posterior BHP estimate at this step's q_in, Pa
+        self.pending = []              # with a guard: rows of meas the gate has not decided yet
+        self.requests = requests       # with a guard: this step's inflation requests (Guard.screen)
+        self.inflate = None            # with a guard: the inflation of this step, added again in re-runs
+        self.shift = None              # with a guard: the state correction of this step, likewise
 
 
 class DelayedFusion:
@@ -157,6 +173,10 @@ class DelayedFusion:
     on_update : callable, optional
         ``on_update(step, filter)`` after every measurement update, including
         the re-runs of a rollback (for innovation statistics).
+    guard : mpdlib.estimation.guard.Guard, optional
+        Screens each step's live data and gates each row before it is fused
+        (:mod:`mpdlib.estimation.guard`; a single filter only). Without it the
+        data are fused as they come and a mis-stamped packet raises ``ValueError``.
 
     Attributes
     ----------
@@ -165,7 +185,7 @@ class DelayedFusion:
         per run (always 0 except in ``"rollback"``).
     """
 
-    def __init__(self, filt, horizon_steps, mode="rollback", on_update=None):
+    def __init__(self, filt, horizon_steps, mode="rollback", on_update=None, guard=None):
         self.filter = filt
         self.mode = check_choice("fusion", mode, FUSION_MODES)
         if self.mode == "pseudo" and not callable(getattr(filt, "predict_bhp", None)):
@@ -175,6 +195,11 @@ class DelayedFusion:
                              f"or fusion in {[m for m in FUSION_MODES if m != 'pseudo']} with this filter")
         self.horizon = check_int("horizon_steps", horizon_steps, lo=0)
         self.on_update = on_update
+        if guard is not None and getattr(filt, "n_runs", None) is not None:
+            raise ValueError(f"guard = {type(guard).__name__}: the live-data guard drives a single filter, not "
+                             f"{type(filt).__name__} (runs of a batch are not gated; mpdlib.studies.montecarlo); "
+                             f"allowed: guard = None with a batched filter")
+        self.guard = guard
         self.k = -1
         self.hist = deque(maxlen=self.horizon + 1)
         self.rollbacks = 0
@@ -196,30 +221,39 @@ class DelayedFusion:
         """
         filt = self.filter
         k = self.k + 1
+        requests = ()
+        if self.guard is not None:       # live data: bad flows held, bad samples and mis-stamped packets out
+            u, z_pout, bhp, requests = self.guard.screen(k, u, z_pout, bhp)
         bhp = [(check_stamp(b[0], k, self.horizon, self.mode),) + tuple(b[1:]) for b in bhp]
         if self.k >= 0:
             filt.predict(u)
         self.k = k
-        rec = _Step(filt.snapshot(), u)
+        rec = _Step(filt.snapshot(), u, requests)
         self.hist.append(rec)
         q = _q_in(u)
         if z_pout is not None:
-            rec.meas.append(("pout", z_pout, q))
+            self._add(rec, ("pout", z_pout, q))
         if self.mode == "pseudo":
             self._add_pseudo(rec, q, bhp)
-            self._update(k, rec.meas)
+            self._update(k, rec)
             rec.bhp_post = filt.predict_bhp(q)      # BHP_hat_k, for samples stamped at this step
             return
         late = []
         for stamp, *zm in bhp:
             age = self.k - stamp
             if age == 0 or self.mode == "fresh":
-                rec.meas.append(("bhp", zm[0], q, *zm[1:]))
+                self._add(rec, ("bhp", zm[0], q, *zm[1:]))
             elif self.mode == "rollback":
                 late.append((age, zm))
-        self._update(k, rec.meas)
+        self._update(k, rec)
         if late:
             self._rollback(late)
+
+    def _add(self, rec, row):
+        """Add a real measurement row to a step (with a guard, to be gated at that step's next update)."""
+        rec.meas.append(row)
+        if self.guard is not None:
+            rec.pending.append(row)
 
     def _add_pseudo(self, rec, q, bhp):
         """Add this step's BHP rows in pseudo mode: forwarded real samples, else the pseudo-measurement.
@@ -240,14 +274,16 @@ class DelayedFusion:
             if np.ndim(prior) and np.any(np.logical_and(have, runs)):
                 raise ValueError(f"fusion = 'pseudo': two BHP samples arrive at step {self.k} in the same run of "
                                  f"the batch; allowed: at most one BHP sample per run and step")
-            rec.meas.append(("bhp", z, q, *zm[1:]))
+            self._add(rec, ("bhp", z, q, *zm[1:]))
             have = have | runs
         if not np.all(have):                        # runs without a real sample: the pseudo-measurement
             mask = None if np.ndim(have) == 0 else ~np.asarray(have)
             rec.meas.append(("bhp", prior, q) if mask is None else ("bhp", prior, q, mask))
 
-    def _update(self, k, meas):
-        self.filter.update_many(meas)
+    def _update(self, k, rec):
+        if self.guard is not None:
+            self.guard.prepare(k, rec, self.filter)
+        self.filter.update_many(rec.meas)
         if self.on_update is not None:
             self.on_update(k, self.filter)
 
@@ -258,16 +294,16 @@ class DelayedFusion:
         involved = False
         for age, zm in late:
             old = self.hist[n - 1 - age]
-            old.meas.append(("bhp", zm[0], _q_in(old.u), *zm[1:]))
+            self._add(old, ("bhp", zm[0], _q_in(old.u), *zm[1:]))
             involved = involved | _runs_with(zm)
         first = n - 1 - oldest
         rec = self.hist[first]
         filt.restore(rec.prior)
-        self._update(self.k - oldest, rec.meas)
+        self._update(self.k - oldest, rec)
         for j in range(first + 1, n):
             filt.predict(self.hist[j].u)
             rec = self.hist[j]
             rec.prior = filt.snapshot()
-            self._update(self.k - (n - 1 - j), rec.meas)
+            self._update(self.k - (n - 1 - j), rec)
         self.rollbacks = self.rollbacks + np.asarray(involved, dtype=int) if np.ndim(involved) else \
             self.rollbacks + int(involved)

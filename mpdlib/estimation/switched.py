@@ -91,6 +91,15 @@ class SwitchedEKF:
         """Fuse measurements in the active filter."""
         self.ekf.update_many(meas)
 
+    def inflate(self, A):
+        """Inflate the active filter's covariance by ``A`` (physical units; :meth:`ScaledFilter.inflate
+        <mpdlib.estimation.ekf.ScaledFilter.inflate>`)."""
+        self.ekf.inflate(A)
+
+    def shift(self, dx):
+        """Add ``dx`` (physical units) to the active filter's state."""
+        self.ekf.shift(dx)
+
     def snapshot(self):
         """Active index, switch count and every filter's state and covariance."""
         return self.active, self.switches, [f.snapshot() for f in self.filters]

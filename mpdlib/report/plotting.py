@@ -280,6 +280,29 @@ def shade(axes, tab, pout_outages=(), bhp_outages=(), band_edges_lpm=None):
     return handles
 
 
+GUARD_MARKS = (("pout_rejected", "p_out refused", "tab:cyan"), ("pout_stuck", "p_out stuck", "tab:purple"),
+               ("bhp_rejected", "BHP refused", "gold"), ("packets_dropped", "packet dropped", "tab:olive"),
+               ("flow_flagged", "flow held", "tab:blue"), ("nis_alarm", "NIS alarm", "tab:pink"))
+"""The live-data guard's columns (:mod:`mpdlib.estimation.guard`) :func:`mark_flags` marks, with label and colour."""
+
+
+def mark_flags(ax, tab):
+    """Ticks along the bottom of ``ax`` at the steps where the live-data guard refused or flagged something.
+
+    One row of ticks per column of :data:`GUARD_MARKS` that has a flag; returns their legend handles (none
+    for a run without a guard or without a flag, so a fault-free figure is unchanged).
+    """
+    t = np.asarray(tab["t_s"], dtype=float)
+    handles = []
+    for i, (key, label, colour) in enumerate(GUARD_MARKS):
+        sel = np.asarray(tab[key]) > 0 if key in tab else np.zeros(t.size, bool)
+        if sel.any():
+            (h,) = ax.plot(t[sel], np.full(int(sel.sum()), 0.03 + 0.04 * i), transform=ax.get_xaxis_transform(),
+                           ls="none", marker="|", ms=7, color=colour, label=f"guard: {label}", gid="guard-flag")
+            handles.append(h)
+    return handles
+
+
 def _shading_legend(fig, handles):
     if handles:
         fig.legend(handles=handles, loc="outside upper center", ncol=min(len(handles), 4), frameon=False)
@@ -366,7 +389,8 @@ def pressure_errors(tab, pout_outages=(), bhp_outages=(), band_edges_lpm=None):
     """Estimated minus true p_out and BHP, with the filter's own 2-sigma band for BHP (6.2b), zoomed.
 
     The y-range leaves out the start-up transient (:func:`zoom_errors`); a note states what it clips.
-    ``pout_outages`` / ``bhp_outages``: windows ``[(t0, t1), ...]`` shaded and named in the legend.
+    ``pout_outages`` / ``bhp_outages``: windows ``[(t0, t1), ...]`` shaded and named in the legend; the steps
+    the live-data guard refused or flagged something are ticked along the BHP panel (:func:`mark_flags`).
     """
     fig, axes = _figure(2, 5.4)
     t = tab["t_s"]
@@ -382,7 +406,7 @@ def pressure_errors(tab, pout_outages=(), bhp_outages=(), band_edges_lpm=None):
         ax.axhline(0.0, color="0.5", lw=0.7)
     zoom_errors(axes[0], t, [("error", ep)])
     zoom_errors(axes[1], t, [("error", e)], [("±2σ", -sd, sd)])
-    return _finish(fig, axes, shade(axes, tab, pout_outages, bhp_outages, band_edges_lpm))
+    return _finish(fig, axes, shade(axes, tab, pout_outages, bhp_outages, band_edges_lpm) + mark_flags(axes[1], tab))
 
 
 @styled

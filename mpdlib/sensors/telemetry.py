@@ -98,6 +98,10 @@ class Telemetry:
             raise ValueError(f"{name} = {value:g} s must be a whole multiple (>= {lo}) of the step dt = {self.dt:g} s")
         return int(round(n))
 
+    def flows(self, k, u):
+        """The flows ``(q_in, q_out, q_fill)`` the rig's flow meters read at step ``k``: exact, ``u`` itself."""
+        return u
+
     def sample(self, k, p_out, bhp, q_in):
         """Sample step ``k`` and return ``(z_pout or None, arrivals)``.
 

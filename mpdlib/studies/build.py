@@ -88,6 +88,51 @@ def sensors(cfg):
         pout_outages=tuple(map(tuple, cfg.pout_outages_s)), bhp_outages=tuple(map(tuple, cfg.bhp_outages_s)))
 
 
+def uses_guard(cfg, batch=False):
+    """Whether the study's filter runs behind the live-data guard (:mod:`mpdlib.estimation.guard`).
+
+    ``guard = "auto"``: in a single run, not in a batch. The batched EKF is the
+    Monte-Carlo engine, whose chapter measures the filter's consistency (the NIS
+    and NEES distributions a gate would truncate) and whose runs must equal
+    single runs of the same filter (``tests/test_batched.py``); gating per run
+    would need per-run histories of refusals and inflations inside its
+    rollback, so a batch refuses ``guard = "on"``.
+    """
+    if cfg.guard == "on" and batch:
+        raise ValueError("guard = 'on': a batch of runs (run_batch, the batched EKF) runs without the live-data "
+                         "guard; allowed: guard = 'auto' or 'off' in a batch, or run_study for one guarded run")
+    return cfg.guard == "on" or (cfg.guard == "auto" and not batch)
+
+
+def guard(cfg, model, well_params):
+    """The live-data guard of a single run (:class:`~mpdlib.estimation.guard.Guard`), None if the study has none."""
+    if not uses_guard(cfg):
+        return None
+    from mpdlib.estimation.guard import Guard
+    sc = sensors(cfg)
+    fr = model.friction
+    bias = 2 + fr.bias_index if isinstance(fr, WithBias) else None
+    return Guard(sc.sigma_pout, sc.sigma_bhp, cfg.dt_s, well_params.q_max, horizon_steps(cfg.bhp_delay_s, cfg.dt_s),
+                 mode=cfg.fusion, bias_index=bias, gate_nis=cfg.gate_nis,
+                 run_n={"pout": cfg.gate_run_pout, "bhp": cfg.gate_run_bhp},
+                 stuck_window=int(round(cfg.stuck_window_s / cfg.dt_s)))
+
+
+def fusion(cfg, model, well_params, filt, batch=False):
+    """The late-sample fusion driving ``filt``, behind the study's live-data guard (single runs)."""
+    g = guard(cfg, model, well_params) if uses_guard(cfg, batch) else None
+    return DelayedFusion(filt, horizon_steps(cfg.bhp_delay_s, cfg.dt_s), cfg.fusion, guard=g)
+
+
+def telemetry(cfg, rng):
+    """The study's sensors, with its injected faults (:mod:`mpdlib.sensors.faults`) when it has any."""
+    tel = Telemetry(sensors(cfg), cfg.dt_s, rng)
+    if not cfg.faults:
+        return tel
+    from mpdlib.sensors.faults import FaultySensors, check_faults
+    return FaultySensors(tel, check_faults("faults", cfg.faults, cfg.t_end_s), horizon_steps(cfg.bhp_delay_s, cfg.dt_s))
+
+
 def friction_fit(cfg):
     """The friction fits of the study's high-fidelity well (for the thesis's well, the ``friction`` chapter's)."""
     from mpdlib.analysis.frictionfit import DEFAULT_BREAKPOINTS_LPM, fit_family
@@ -256,7 +301,7 @@ def build_study(cfg, cache=None, seeds=None):
     if seeds is not None:
         from mpdlib.estimation.batched import BatchedEKF
         filt = BatchedEKF.from_ekf(filt, len(rng_plant))
-    tel = Telemetry(sensors(cfg), cfg.dt_s, rng_sensors)
-    fusion = DelayedFusion(filt, horizon_steps(cfg.bhp_delay_s, cfg.dt_s), cfg.fusion)
+    tel = telemetry(cfg, rng_sensors)
+    fus = fusion(cfg, model, w, filt, batch=seeds is not None)
     n_steps = int(round(cfg.t_end_s / cfg.dt_s)) + 1
-    return Study(w, model, simple, prof, pl, tel, filt, fusion, Schedule(prof, cfg.dt_s), n_steps)
+    return Study(w, model, simple, prof, pl, tel, filt, fus, Schedule(prof, cfg.dt_s), n_steps)

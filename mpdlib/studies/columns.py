@@ -10,7 +10,14 @@ fqref_true_bar fqref_est_bar fqref_std_bar pout_true_bar pout_est_bar pout_meas_
 bhp_true_bar bhp_est_bar bhp_std_bar bhp_meas_bar bhp_meas_stamp_s``, then one
 ``theta_<name>_est`` per friction parameter, and, when the run has them,
 ``q_bit_est_lpm`` (compressible design model), ``active_filter`` and
-``fa_band<i>_est`` (switched bank).
+``fa_band<i>_est`` (switched bank), and, for a run behind the live-data guard
+(:mod:`mpdlib.estimation.guard`), its flags per step: ``pout_rejected
+pout_reason bhp_rejected bhp_reason packets_dropped flow_flagged flow_reason
+pout_stuck nis_alarm cov_inflated`` (counts or 0/1, reason codes of
+:data:`mpdlib.estimation.validation.REASONS`; a BHP decision is at the step the
+sample arrived) and ``q_in_used_lpm``, the main-pump flow the filter was given.
+``pout_meas_bar`` and ``bhp_meas_bar`` are the samples as they arrived, faults
+included.
 
 The "true" friction is that of eq. 3.4/3.7: the plant's BHP minus the
 hydrostatic BHP of the simplified model with the plant's ``rho_a_hyd`` (the
@@ -97,6 +104,11 @@ def estimation_table(rec, model, simple, dt, stds=None):
         tab[f"theta_{name}_est"] = th[..., i]
     for name, i in model.extra_states().items():
         tab[f"{name}_est_lpm"] = units.m3s_to_lpm(X[..., i])
+    if rec.flags:
+        from mpdlib.estimation.guard import FLAG_KEYS
+        for key in FLAG_KEYS:
+            v = np.array([f[key] for f in rec.flags], dtype=float)
+            tab["q_in_used_lpm" if key == "q_in_used" else key] = units.m3s_to_lpm(v) if key == "q_in_used" else v
     trace = rec.trace[0] if rec.trace else {}
     for key in trace:
         tab[key] = np.array([tr[key] for tr in rec.trace], dtype=float)

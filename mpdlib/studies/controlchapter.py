@@ -31,7 +31,7 @@ import os
 from dataclasses import dataclass
 
 from mpdlib.analysis.controlkpis import FF_SUFFIX
-from mpdlib.report.metricsjson import write_metrics
+from mpdlib.report.metricsjson import atomic_open, write_metrics
 from mpdlib.studies.control import ControlConfig
 from mpdlib.studies.schema import Schema, field_of, param
 from mpdlib.wells.variants import NO_DSV, PHYSICS_VARIANTS
@@ -375,7 +375,7 @@ def write_outputs(out_dir, chapter_id, cfg, runs, labels, extra=None):
                               sort_keys=False)   # runs in RUN_KEYS order
     cols = list(next(iter(runs.values())).table)
     csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
-    with open(csv_path, "w", newline="") as fh:
+    with atomic_open(csv_path, newline="") as fh:    # all or nothing: a failure mid-way keeps the previous file
         w = csv.writer(fh)
         w.writerow(["run"] + cols)
         for k, r in runs.items():

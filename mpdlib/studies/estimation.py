@@ -17,12 +17,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from mpdlib import units
-from mpdlib.analysis.metrics import (consistency_metrics, estimation_metrics, normalised_errors,
-                                     normalised_innovations)
+from mpdlib.analysis.metrics import (consistency_metrics, estimation_metrics, fault_metrics, guard_metrics,
+                                     normalised_errors, normalised_innovations)
 from mpdlib.estimation.fusion import FUSION_MODES
 from mpdlib.params import SYSTEMS
 from mpdlib.registry import DESIGN_MODELS, ESTIMATORS, FRICTION_MODELS, PLANTS
-from mpdlib.report.metricsjson import write_metrics
+from mpdlib.report.metricsjson import atomic_open, write_metrics
+from mpdlib.sensors.faults import FAULT_KINDS, check_faults
 from mpdlib.sensors.telemetry import SensorConfig, Telemetry
 from mpdlib.studies import build
 from mpdlib.studies.columns import estimation_table
@@ -32,6 +33,11 @@ from mpdlib.studies.schema import Schema, param
 from mpdlib.studies.tuning import TUNINGS, noise as tuning_noise, resolve as resolve_tuning
 
 _DESIGN = {"plant": ("design",)}
+GUARD_MODES = ("auto", "on", "off")
+_GUARDED = {"guard": ("auto", "on")}
+_WHY_GUARD = "the live data go to the filter unchecked"
+GUARD_PARAMS = ("gate_nis", "gate_run_pout", "gate_run_bhp", "stuck_window_s")
+"""The parameters only a guarded run uses."""
 _WHY_DESIGN = "the high-fidelity well's density and friction come from its mud, and it has no flow disturbance"
 
 
@@ -131,6 +137,18 @@ class StudyConfig(Schema):
                                      used_if=_DESIGN, why=_WHY_DESIGN)
     plant_sigma_rho_kgm3: float = param(0.0, "design plant: density random walk", "kg/m^3/sqrt(s)", lo=0.0,
                                         used_if=_DESIGN, why=_WHY_DESIGN)
+    # live data: validation, innovation gate, health flags (mpdlib.estimation.guard); injected faults
+    guard: str = param("auto", "validate, gate and flag the live data before fusion (mpdlib.estimation.guard); "
+                       "auto: on in a single run, off in a batch (run_batch)", choices=GUARD_MODES)
+    gate_nis: float = param(16.0, "innovation gate: a p_out or BHP row with NIS above this is not fused (16: 4 sigma)",
+                            lo=1.0, used_if=_GUARDED, why=_WHY_GUARD)
+    gate_run_pout: int = param(5, "consecutive refused p_out samples after which one is fused with inflated "
+                               "covariance (a real change is tracked)", lo=1, hi=10000, used_if=_GUARDED, why=_WHY_GUARD)
+    gate_run_bhp: int = param(2, "the same for BHP samples", lo=1, hi=10000, used_if=_GUARDED, why=_WHY_GUARD)
+    stuck_window_s: float = param(20.0, "p_out flagged stuck when flat over this window", "s", lo=0.0, hi=3600.0,
+                                  lo_open=True, used_if=_GUARDED, why=_WHY_GUARD)
+    faults: list = param([], "faults injected between plant and estimator (mpdlib.sensors.faults): "
+                         "[[kind, t0_s, t1_s(, sensor)], ...], kind one of " + ", ".join(FAULT_KINDS), kind="any")
     # high-fidelity plant
     wellsim_cells: int = param(100, "control volumes of the high-fidelity well", lo=4, hi=5000,
                                used_if={"plant": ("wellsim",)}, why="the design plant has no grid")
@@ -165,6 +183,11 @@ class StudyConfig(Schema):
                 if not 0.0 <= t0 < t1 <= self.t_end_s:
                     raise ValueError(f"{name} window [{t0:g}, {t1:g}] s is out of range; allowed: 0 <= t0 < t1 <= "
                                      f"t_end_s = {self.t_end_s:g} s (an outage inside the run)")
+        check_faults("faults", self.faults, self.t_end_s)
+        w = self.stuck_window_s / self.dt_s
+        if abs(w - round(w)) > 1e-9 or round(w) < 3:
+            raise ValueError(f"stuck_window_s = {self.stuck_window_s:g} s must be a whole multiple (>= 3) of "
+                             f"dt_s = {self.dt_s:g} s (the p_out samples of the flat-line test)")
         spec = build.well_spec(self)          # refuses a bad well before any run
         spec.check_system(self.system)
         h_r = spec.pump_depth_m
@@ -213,6 +236,13 @@ def run_study(*, cache=None, **params):
     metrics["n_rollbacks"] = int(s.fusion.rollbacks)
     metrics["n_bhp_arrivals"] = int(np.isfinite(tab["bhp_meas_bar"]).sum())
     metrics.update(summary)
+    metrics["guarded"] = s.fusion.guard is not None
+    if s.fusion.guard is not None:
+        metrics.update(s.fusion.guard.summary())
+        metrics.update(guard_metrics(tab))
+    if cfg.faults:
+        metrics["faults"] = fault_metrics(tab, [f.edge() for f in check_faults("faults", cfg.faults)])
+        metrics["first_flag_s"] = {f"{m['kind']}_{m['sensor']}": m["first_flag_s"] for m in metrics["faults"]}
     spec = build.well_spec(cfg)
     params = {**cfg.asdict(), "q_max_lpm": spec.pump_q_max_lpm if cfg.q_max_lpm is None else cfg.q_max_lpm}
     if not isinstance(params["well"], str):     # a WellSpec given in Python: the parameters name it
@@ -239,13 +269,15 @@ def run_consistency(rec, tab, after_s=300.0):
 def save_result(result, out_dir, chapter_id, extra_metrics=None):
     """Write ``<chapter_id>.results.csv`` and ``<chapter_id>.metrics.json`` into ``out_dir``.
 
-    Returns the two paths. ``extra_metrics`` (a dict) is merged into the JSON.
+    Returns the two paths. ``extra_metrics`` (a dict) is merged into the JSON. Each file is written
+    all or nothing (:func:`mpdlib.report.metricsjson.atomic_open`): a failure mid-way leaves the previous one.
     """
     os.makedirs(out_dir, exist_ok=True)
     csv_path = os.path.join(out_dir, f"{chapter_id}.results.csv")
     cols = list(result.table)
     data = np.column_stack([result.table[c] for c in cols])
-    np.savetxt(csv_path, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+    with atomic_open(csv_path) as fh:
+        np.savetxt(fh, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
     json_path = write_metrics(out_dir, chapter_id, result.params, {**result.metrics, **(extra_metrics or {})},
                               well=result.well)
     return csv_path, json_path

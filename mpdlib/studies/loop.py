@@ -8,11 +8,14 @@ honours the same ``dt``. At step ``k``:
    ``(t_{k-1}, t_k]`` (zero-order hold); it returns the true outputs at ``t_k``,
    among them the flows the pumps delivered (saturated and rate-limited by the
    high-fidelity well);
-2. **sensors**: ``sample(k, p_out, bhp, q_in)`` returns the p_out sample and the
-   BHP samples that arrive at ``t_k`` (late by mud pulse);
+2. **sensors**: ``flows(k, u)`` returns what the flow meters read of the
+   delivered flows ``u`` (exact, or with a fault of :mod:`mpdlib.sensors.faults`:
+   the plant keeps the true flows), and ``sample(k, p_out, bhp, q_in)`` the p_out
+   sample and the BHP samples that arrive at ``t_k`` (late by mud pulse);
 3. **estimator**: a :class:`~mpdlib.estimation.fusion.DelayedFusion` predicts
-   into ``t_k`` with the delivered flows and fuses what arrived (a late sample
-   at its own stamp);
+   into ``t_k`` with the flows read and fuses what arrived (a late sample at its
+   own stamp); with a :class:`~mpdlib.estimation.guard.Guard` it first screens
+   them, and gates every row before it is fused;
 4. **controller**: ``command(k, out, filter)`` returns the pump commands for the
    next step (an open-loop :class:`Schedule`, or the PI pressure control of
    chapter 8);
@@ -69,14 +72,17 @@ class Recorder:
         self.out, self.x, self.P, self.P_diag, self.trace = [], [], [], [], []
         self.z_pout, self.arrival = [], []
         self.innov, self.innov_S = {}, {}
+        self.flags = []
 
     def on_update(self, k, filt):
         """Hook for :class:`~mpdlib.estimation.fusion.DelayedFusion`: the innovation of (the last re-run of) step ``k``."""
         self.innov[k], self.innov_S[k] = filt.innovation()
 
-    def record(self, k, out, z_pout, arrivals, filt):
-        """Keep step ``k``."""
+    def record(self, k, out, z_pout, arrivals, filt, flags=None):
+        """Keep step ``k`` (``flags``: the guard's flags of the step, :data:`mpdlib.estimation.guard.FLAG_KEYS`)."""
         self.out.append(out)
+        if flags is not None:
+            self.flags.append(dict(flags))
         self.z_pout.append(z_pout)
         self.arrival.append(arrivals[-1] if arrivals else None)
         x, P = filt.x_phys, filt.P_phys
@@ -142,9 +148,11 @@ def simulate(plant, sensors, fusion, controller, n_steps, dt, recorder=None):
     for k in range(n_steps):
         out = plant.reset(*cmd) if k == 0 else plant.step(dt, *cmd)
         u = (out["q_in"], out["q_out"], out["q_fill"])
+        u_read = sensors.flows(k, u)
         z_pout, arrivals = sensors.sample(k, out["p_out"], out["bhp"], u[0])
-        fusion.step(u, z_pout, arrivals)
+        fusion.step(u_read, z_pout, arrivals)
         cmd = controller.command(k, out, fusion.filter)
         if recorder is not None:
-            recorder.record(k, out, z_pout, arrivals, fusion.filter)
+            guard = getattr(fusion, "guard", None)
+            recorder.record(k, out, z_pout, arrivals, fusion.filter, None if guard is None else guard.flags)
     return recorder

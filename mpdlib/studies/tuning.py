@@ -229,7 +229,8 @@ def training_params(cfg, name, design_model="incompressible"):
     """The training runs' study parameters for tuning ``name`` of study ``cfg`` (its well and system)."""
     return {"system": cfg.system, "well": cfg.well, "well_overrides": dict(cfg.well_overrides),
             "wellsim_cells": cfg.wellsim_cells, "dt_s": cfg.dt_s, "sigma_pout_bar": cfg.sigma_pout_bar,
-            "sigma_bhp_bar": cfg.sigma_bhp_bar, **TRAIN, "design_model": design_model, "tuning": name}
+            "sigma_bhp_bar": cfg.sigma_bhp_bar, **TRAIN, "design_model": design_model, "tuning": name,
+            "guard": "off"}   # identification sees every innovation: a gate would truncate the NIS it matches
 
 
 def identify(cfg, name, seeds=TRAIN_SEEDS, cache=None, t_end_s=None, log=None, design_model="incompressible"):

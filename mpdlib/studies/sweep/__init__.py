@@ -25,8 +25,10 @@ The modules, one role each (everything public is re-exported here):
   into runs (:func:`expand`) and the validation of the inputs (section
   *Validation* there);
 * :mod:`~mpdlib.studies.sweep.table` -- the JSON-lines table: its rows and their
-  fields (section *The table*), reading (:func:`read_rows`), appending, the lock
-  and what counts as done on resume (sections *Resume* and *Locking*);
+  fields (section *The table*; each row records the mpdlib code version,
+  :func:`code_hash` and :func:`code_commit`), reading (:func:`read_rows`),
+  appending, the lock and what counts as done on resume (sections *Resume* and
+  *Locking*: rows of another code version do not);
 * :mod:`~mpdlib.studies.sweep.execute` -- one run on a worker
   (:func:`execute_run`), the dask and local executors (section *Executors*) and
   :func:`run_sweep`;
@@ -39,13 +41,13 @@ from mpdlib.studies.sweep import grid as _grid
 from mpdlib.studies.sweep.execute import EXECUTORS, SweepReport, execute_run, run_sweep
 from mpdlib.studies.sweep.grid import Run, Study, expand, get_study, register_study, run_key
 from mpdlib.studies.sweep.summary import load_table, summarize, to_records
-from mpdlib.studies.sweep.table import (RESERVED, _Table, code_hash, done_keys, flatten_metrics, make_row,
-                                        read_rows)
+from mpdlib.studies.sweep.table import (RESERVED, _Table, code_commit, code_hash, done_keys, flatten_metrics,
+                                        make_row, read_rows)
 
 __all__ = [
     "EXECUTORS", "RESERVED", "STUDIES",
     "Study", "register_study", "get_study", "run_key", "Run", "expand",
-    "flatten_metrics", "code_hash", "read_rows", "done_keys", "make_row",
+    "flatten_metrics", "code_hash", "code_commit", "read_rows", "done_keys", "make_row",
     "execute_run", "SweepReport", "run_sweep",
     "to_records", "load_table", "summarize",
 ]

@@ -19,11 +19,13 @@ import os
 import socket
 import time
 import traceback
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from mpdlib.studies.sweep.grid import expand, get_study
-from mpdlib.studies.sweep.table import _Table, code_hash, done_keys, flatten_metrics, make_row, read_rows
+from mpdlib.studies.sweep.table import (_Table, code_commit, code_hash, done_keys, flatten_metrics, make_row,
+                                        other_code_rows, read_rows)
 from mpdlib.validate import check_choice, check_int
 
 EXECUTORS = ("dask", "local")
@@ -117,6 +119,8 @@ class SweepReport:
     n_failed: int          # of those, failed (recorded with their error)
     wall_s: float
     keys: list = field(default_factory=list, repr=False)   # the sweep's run keys, in grid order
+    n_other_code: int = 0  # of the runs now, those done before but only by another code version
+    code: str = ""         # the code version of the rows written now (table.code_hash)
 
     def rows(self, latest=True):
         """This sweep's rows of the table (other runs in the same file are left out)."""
@@ -125,7 +129,8 @@ class SweepReport:
 
 
 def run_sweep(study, path, base=None, grid=None, seeds=None, n_seeds=None, executor="dask", client=None,
-              address=None, n_workers=None, cluster_kwargs=None, retry_failed=True, progress=False):
+              address=None, n_workers=None, cluster_kwargs=None, retry_failed=True, progress=False,
+              any_code=False):
     """Run every (grid point, seed) of a study not yet done in the table at ``path``.
 
     Parameters
@@ -157,6 +162,11 @@ def run_sweep(study, path, base=None, grid=None, seeds=None, n_seeds=None, execu
         Run again runs whose only rows in the table are failures (default True).
     progress : bool
         Show a tqdm progress bar.
+    any_code : bool
+        Count rows of any mpdlib code version as done. By default only rows of the
+        current one (:func:`~mpdlib.studies.sweep.table.code_hash`) do: the runs whose
+        rows are all of another version are run again, with a :class:`RuntimeWarning`
+        naming how many (section *Resume* of :mod:`mpdlib.studies.sweep.table`).
 
     Returns
     -------
@@ -172,10 +182,20 @@ def run_sweep(study, path, base=None, grid=None, seeds=None, n_seeds=None, execu
         n_workers = check_int("n_workers", n_workers, lo=1)
     st = get_study(study)
     runs = expand(st, base, grid, seeds, n_seeds)
+    code, commit = code_hash(), code_commit()   # the version of the rows written now, taken before any run
     table = _Table(path)   # lock first, then read: no other sweep appends in between
     try:
-        done = done_keys(path, retry_failed)
+        rows = read_rows(path)
+        done = done_keys(path, retry_failed, None if any_code else code, rows)
         todo = [r for r in runs if r.key not in done]
+        other = [] if any_code else other_code_rows(rows, {r.key for r in todo}, code, retry_failed)
+        n_other = len({r["key"] for r in other})
+        if other:
+            versions = sorted({str(r.get("code")) for r in other})
+            warnings.warn(f"{path}: {len(other)} row(s) of {n_other} run(s) of this sweep were computed by another "
+                          f"mpdlib code version (code {', '.join(versions)}; now {code}): not counted as done, "
+                          f"running those {n_other} run(s) again (any_code=True keeps them)",
+                          RuntimeWarning, stacklevel=2)
         counter = {"submitted": 0, "ok": 0, "failed": 0}
         bar = None
         if progress and todo:
@@ -187,11 +207,10 @@ def run_sweep(study, path, base=None, grid=None, seeds=None, n_seeds=None, execu
             results = _local_results(st, todo, tick)
         else:
             results = _dask_results(st, todo, client, address, n_workers, cluster_kwargs, tick, counter)
-        code = code_hash()
         try:
             with contextlib.closing(results):   # an error here shuts a LocalCluster down at once
                 for run, result in results:
-                    table.append(make_row(run, result, code))
+                    table.append(make_row(run, result, code, commit))
                     counter[result["status"]] += 1
         finally:
             if bar is not None:
@@ -199,4 +218,4 @@ def run_sweep(study, path, base=None, grid=None, seeds=None, n_seeds=None, execu
     finally:
         table.close()
     return SweepReport(Path(path), len(runs), len(runs) - len(todo), counter["submitted"], counter["ok"],
-                       counter["failed"], time.perf_counter() - t0, [r.key for r in runs])
+                       counter["failed"], time.perf_counter() - t0, [r.key for r in runs], n_other, code)
