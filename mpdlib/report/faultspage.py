@@ -68,12 +68,17 @@ def error_figure(runs, system, after_s=900.0):
             res, err = runs.get((system, name, guard), (None, None))
             if res is None:
                 if err:
-                    ax.text(0.02, 0.04, f"{guard}: run lost", transform=ax.transAxes, fontsize=8)
+                    ax.text(0.02, 0.04, f"{guard}: run lost", transform=ax.transAxes, fontsize=8).set_in_layout(False)
                 continue
             tab = res.table
             w = (tab["t_s"] >= t0 - 200) & (tab["t_s"] <= t1 + after_s)
             e = tab["bhp_est_bar"][w] - tab["bhp_true_bar"][w]
-            peak[guard] = float(np.nanmax(np.abs(e))) if np.isfinite(e).any() else float("nan")
+            since = tab["t_s"][w] >= t0                  # the range follows the error from the fault's start on
+            ok = since & np.isfinite(e)
+            peak[guard] = float(np.max(np.abs(e[ok]))) if ok.any() else float("nan")
+            pre = ~since & np.isfinite(e)
+            if guard == "guarded" and pre.any():
+                peak["before"] = float(np.max(np.abs(e[pre])))
             ax.plot(tab["t_s"][w], e, **style)
             if guard == "guarded":
                 sd = 2 * tab["bhp_std_bar"][w]
@@ -83,15 +88,24 @@ def error_figure(runs, system, after_s=900.0):
                     lim = max(lim, 1.3 * peak[guard])
         ax.set_ylim(-lim, lim)                     # zoomed to the guarded error; what it clips is stated
         u = peak.get("unguarded")
+        notes = []
         if u is not None and np.isfinite(u) and u > lim:
-            ax.text(0.02, 0.96, f"clipped: without the guard up to {u:.1f} bar", transform=ax.transAxes,
-                    fontsize=8, va="top", bbox=dict(boxstyle="round", fc="white", ec="0.6"))
+            notes.append(f"without the guard: up to {u:.1f} bar")
+        if peak.get("before", 0.0) > lim:
+            notes.append(f"before the fault: up to {peak['before']:.1f} bar")
+        if notes:                                 # inside the panel, outside the layout (it must not shrink the axes)
+            ax.text(0.98, 0.96, "clipped, " + "\nclipped, ".join(notes), transform=ax.transAxes, fontsize=8,
+                    va="top", ha="right", bbox=dict(boxstyle="round", fc="white", ec="0.6", alpha=0.9)
+                    ).set_in_layout(False)
         ax.axvspan(t0, t1, color="0.85", alpha=0.6, lw=0, label="fault")
         ax.set_title(LABELS[name])
         ax.set_xlabel("time [s]")
         ax.grid(alpha=0.3)
     axes[0, 0].set_ylabel("BHP error [bar]")
     axes[1, 0].set_ylabel("BHP error [bar]")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside upper center", ncol=4)
+    seen = {}
+    for ax in axes.flat:                         # every entry any panel draws (a lost run draws no line)
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    fig.legend(list(seen.values()), list(seen), loc="outside upper center", ncol=4)
     return fig
