@@ -449,16 +449,15 @@ def provenance_markdown(cid: str, source: Path, params: dict, overrides: dict, s
     return "\n".join(lines)
 
 
-SUMMARY_CLASS = "chapter-summary"   # mpdlib.report.summary.SUMMARY_CLASS: the box that leads every chapter
 
 
-SUMMARY_GLUE = "{glue} chapter_summary"   # mpdlib.report.summary.PASTE: a box glued at the chapter's end
 
 
 def _shows_summary(cell) -> bool:
     """Whether a cell shows the chapter's summary box: a code cell's output, or the markdown that pastes it."""
+    from mpdlib.report.summary import GLUE_KEY, SUMMARY_CLASS
     if cell.cell_type == "markdown":
-        return SUMMARY_GLUE in cell.source
+        return f"{{glue}} {GLUE_KEY}" in cell.source
     return cell.cell_type == "code" and any(
         SUMMARY_CLASS in "".join(o.get("data", {}).get("text/html", "")) for o in cell.get("outputs", []))
 
