@@ -263,6 +263,28 @@ chapters:
     notebook: sensor-faults.md
     parameters: {}
     smoke: {systems: [agr], t_end_s: 2600.0, wellsim_cells: 30, unguarded: false}
+  kick-detection:
+    title: "Kick detection: influx in the well, found from p_out and the pumps (thesis 9.2)"
+    thesis: >-
+      Section 9.2 names influx from the reservoir as future work: it "is not considered in the simulations, and
+      this is something that should be investigated". Chapter 2 explains why a dual-gradient riser helps: it is
+      "relatively easy to detect for example drilling fluid flowing into the formation or if gas or liquid is
+      flowing from the formation ... by monitoring the volume of the riser fluid".
+    notebook: kicks.md
+    parameters: {event: kick}
+    smoke: {systems: [agr], index_lpm_per_bar: [50.0], dp_steady_bar: [5.0], dp_flow_change_bar: [1.2],
+            dp_connection_bar: [3.0], seeds: 2, calibration_seeds: 1, validation_seeds: 1, wellsim_cells: 20,
+            estimator_run: false}
+  loss-detection:
+    title: "Loss detection: mud lost to a weak zone, found from p_out and the pumps (thesis 9.2)"
+    thesis: >-
+      Section 9.2: "loss of fluid from the well is not considered in the simulations, and this is something
+      that should be investigated"; chapter 2: a dual-gradient riser makes it "relatively easy to detect for
+      example drilling fluid flowing into the formation ... by monitoring the volume of the riser fluid".
+    notebook: kicks.md
+    parameters: {event: loss}
+    smoke: {event: loss, systems: [ors], index_lpm_per_bar: [50.0], dp_steady_bar: [5.0], dp_flow_change_bar: [1.0],
+            seeds: 2, calibration_seeds: 1, validation_seeds: 1, wellsim_cells: 20, estimator_run: false}
   claims:
     title: "Claims ledger: the thesis's results against ours"
     notebook: claims.md
@@ -290,4 +312,5 @@ parts:
     chapters: [control-tracking-agr, control-tracking-ors, control-connection-ors, control-connection-agr,
                control-summary]
   - caption: "Beyond the thesis"
-    chapters: [other-wells, ukf-vs-ekf, identifiability, monte-carlo, consistency-wellsim, sensor-faults]
+    chapters: [other-wells, ukf-vs-ekf, identifiability, monte-carlo, consistency-wellsim, sensor-faults,
+               kick-detection, loss-detection]

@@ -29,7 +29,7 @@ def main(names):
     for name in names or shipped():
         spec = load_well(name)
         models = (tuning.TRAIN["design_model"],)
-        entry = {"well_key": spec.key(), "train": {**tuning.TRAIN, "seeds": list(tuning.TRAIN_SEEDS)}}
+        entry = {"well_key": spec.key(events=False), "train": {**tuning.TRAIN, "seeds": list(tuning.TRAIN_SEEDS)}}
         for system in SYSTEMS:
             if spec.system not in (None, system):
                 continue

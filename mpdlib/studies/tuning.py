@@ -148,7 +148,7 @@ def unset_params(name):
 
 def _stored(spec, system, name, design_model):
     entry = stored_table().get(spec.name, {})
-    if entry.get("well_key") != spec.key():
+    if entry.get("well_key") != spec.key(events=False):     # the well of normal operation: zones aside
         return None
     return entry.get(system, {}).get(store_key(name, design_model))
 

@@ -27,6 +27,7 @@ from mpdlib.plant.wellsim.fluid import Mud, TemperatureProfile, get_mud
 from mpdlib.plant.wellsim.geometry import WellGeometry
 from mpdlib.plant.wellsim.rheology import LAMINAR_LAWS
 from mpdlib.plant.wellsim.stringend import GASES, VALVES, StringEnd
+from mpdlib.plant.wellsim.zones import zones_from_edge
 from mpdlib.studies.schema import Schema, param
 from mpdlib.wells.fann import herschel_bulkley
 
@@ -106,6 +107,10 @@ class WellSpec(Schema):
     mud_gel_ratio: float = param(_S.gel_ratio, "gel strength after a long rest over the yield stress", lo=1.0, hi=20.0)
     mud_gel_time_s: float = param(_S.gel_time, "time constant of the gel build-up at rest", "s", lo=0.0, hi=1e6,
                                   lo_open=True)
+    # influx and loss zones in the open annulus (mpdlib.plant.wellsim.zones)
+    influx_zones: list = param(None, "reservoir zones: depth_m, p_res_bar, pi_lpm_per_bar, rho_kgm3, t_open_s",
+                               kind="any")
+    loss_zones: list = param(None, "loss zones: depth_m, p_frac_bar, ii_lpm_per_bar, t_open_s", kind="any")
     # settings of the high-fidelity simulator for this well (model choices, not the well's physics)
     sim_q_eps_lpm: float = param(round(units.m3s_to_lpm(WellSimConfig().q_eps), 6), "flow below which the viscous "
                                  "friction is continued linearly to zero", "l/min", lo=0.0, hi=50.0, lo_open=True)
@@ -145,6 +150,10 @@ class WellSpec(Schema):
             for s in self._systems_of_fann():
                 herschel_bulkley(self._fann(s))
         self.geometry()       # the geometry's own rules (pipes inside holes, BHA above the bit, ...)
+        for z in self.zones():
+            if not self.pump_depth_m < z.depth <= self.total_depth_m:
+                raise ValueError(f"a zone's depth_m = {z.depth:g} m is outside the open annulus; allowed range "
+                                 f"({self.pump_depth_m:g}, {self.total_depth_m:g}] m")
         self.temperature()
 
     # --- per-system values -------------------------------------------------------
@@ -214,7 +223,11 @@ class WellSpec(Schema):
         return WellSimConfig(geometry=self.geometry(), temperature=self.temperature(), main_pump=spec,
                              extraction_pump=spec, fill_pump=spec, p0=_W.p0, rho_w=self.riser_fluid_density_kgm3,
                              g=_W.g, string=self.string_end(), q_eps=units.lpm_to_m3s(self.sim_q_eps_lpm),
-                             laminar=self.sim_laminar_law)
+                             laminar=self.sim_laminar_law, zones=self.zones())
+
+    def zones(self):
+        """The influx and loss zones of the file (SI; none by default)."""
+        return zones_from_edge(self.influx_zones, self.loss_zones)
 
     def string_end(self):
         """The drill-string valve, the gas above a drained string and the gel (SI)."""
@@ -260,9 +273,17 @@ class WellSpec(Schema):
         """The resolved well for metrics files and parameter boxes (edge units), every field."""
         return self.asdict()
 
-    def key(self):
-        """A text that identifies the well exactly (for caches and the plant-cache key)."""
-        return json.dumps(self.asdict(), sort_keys=True, default=str)
+    def key(self, events=True):
+        """A text that identifies the well exactly (for caches and the plant-cache key).
+
+        Without zones (``influx_zones``, ``loss_zones``) they are left out, so a well's key is the same as before
+        zones existed; ``events=False`` leaves them out always: the well of normal operation, which the
+        estimator's stored tuning belongs to (:mod:`mpdlib.studies.tuning`).
+        """
+        d = self.asdict()
+        if not events or (d["influx_zones"] is None and d["loss_zones"] is None):
+            del d["influx_zones"], d["loss_zones"]
+        return json.dumps(d, sort_keys=True, default=str)
 
 
 FIELDS = tuple(WellSpec.defaults())

@@ -22,6 +22,7 @@ from mpdlib.plant.wellsim.fluid import TemperatureProfile
 from mpdlib.plant.wellsim.geometry import WellGeometry
 from mpdlib.plant.wellsim.rheology import LAMINAR_LAWS
 from mpdlib.plant.wellsim.stringend import StringEnd
+from mpdlib.plant.wellsim.zones import check_zones
 
 SYSTEMS = ("agr", "ors")
 
@@ -92,6 +93,8 @@ class WellSimConfig:
     laminar : {"exact", "api"}
         Laminar wall-stress law: the exact Herschel–Bulkley solution (default) or
         API RP 13D's additive approximation (:mod:`mpdlib.plant.wellsim.rheology`).
+    zones : tuple of InfluxZone or LossZone
+        Influx and loss zones in the annulus (:mod:`mpdlib.plant.wellsim.zones`); default none.
     """
 
     geometry: WellGeometry = field(default_factory=WellGeometry)
@@ -106,6 +109,7 @@ class WellSimConfig:
     substeps: int = 1
     string: StringEnd = field(default_factory=StringEnd)
     laminar: str = "exact"
+    zones: tuple = ()
 
     def __post_init__(self):
         for name, cls in (("geometry", WellGeometry), ("temperature", TemperatureProfile),
@@ -119,6 +123,7 @@ class WellSimConfig:
         check_real("q_eps", self.q_eps, lo=0.0, hi=lpm_to_m3s(50.0), lo_open=True, unit="m^3/s")
         check_int("substeps", self.substeps, lo=1, hi=1000)
         check_choice("laminar", self.laminar, LAMINAR_LAWS)
+        object.__setattr__(self, "zones", check_zones(self.zones))
 
     def with_(self, **kw):
         """Copy with fields replaced (validated again); unknown names are refused."""

@@ -81,6 +81,7 @@ from scipy.linalg import get_lapack_funcs, solve_banded
 
 from mpdlib.plant.wellsim.rheology import SegmentFriction
 from mpdlib.plant.wellsim.stringend import StringEnd
+from mpdlib.plant.wellsim.zones import ZoneExchange
 
 _GBSV = get_lapack_funcs("gbsv", (np.zeros(1),))
 
@@ -117,6 +118,8 @@ class Hydraulics:
         cracking pressure the simulator sizes, vacuum at the vapour pressure, no gel).
     law : {"exact", "api"}
         Laminar wall-stress law.
+    zones : sequence of InfluxZone or LossZone, optional
+        Influx and loss zones in the annulus (:mod:`mpdlib.plant.wellsim.zones`).
     """
 
     TOL_P = 0.5      # Pa
@@ -124,7 +127,7 @@ class Hydraulics:
     TOL_H = 1e-7     # m
     MAX_ITER = 100
 
-    def __init__(self, grid, mud, temperature, riser, geometry, g, q_eps, string=None, law="exact"):
+    def __init__(self, grid, mud, temperature, riser, geometry, g, q_eps, string=None, law="exact", zones=()):
         self.grid, self.mud, self.riser, self.g = grid, mud, riser, g
         self.string = StringEnd() if string is None else string
         P = self.P = grid.n_cells
@@ -133,6 +136,8 @@ class Hydraulics:
         self.c0 = mud.rho_ref * (1.0 - mud.p_ref / mud.beta - mud.alpha * (self.T_cell - mud.T_ref))
         self.V = grid.volume
         self.cap = self.V * self.c1
+        self.c0_mix = self.c0.copy()     # with the influx tracer: c0 - kappa m_x / V (zones module)
+        self.zx = ZoneExchange(zones, grid, lambda p, z: mud.density(p, temperature.at(z)), g, self.c1)
         self.I = grid.inertia
         # hydrostatic half-cell integrals: g int rho dz = ga rho_u + gb rho_d + g0 (see module docstring)
         z_c, a, b = grid.z_cell, grid.grav_up, grid.grav_dn
@@ -199,16 +204,25 @@ class Hydraulics:
 
     # ---- pieces -----------------------------------------------------------------
     def density(self, p):
-        """Cell densities ``rho_k = rho(p_k, T_k)``."""
-        return self.c0 + self.c1 * p
+        """Cell (mixture) densities ``rho_k = rho(p_k, T_k) - kappa m_x,k / V_k`` (no influx: the mud's)."""
+        return self.c0_mix + self.c1 * p
 
     def mass(self, p):
-        """Cell masses ``V_k rho(p_k, T_k)``."""
-        return self.V * (self.c0 + self.c1 * p)
+        """Cell masses ``V_k rho_k`` (:meth:`density`)."""
+        return self.V * (self.c0_mix + self.c1 * p)
 
     def pressure_from_mass(self, m):
         """Inverse of :meth:`mass`."""
-        return (m / self.V - self.c0) / self.c1
+        return (m / self.V - self.c0_mix) / self.c1
+
+    def set_tracer(self, m_x):
+        """Set the influx mass ``m_x`` of each cell (kg): the mixture law ``m = V rho_mud(p) - kappa m_x``."""
+        self.c0_mix = self.c0 - self.zx.kappa * np.asarray(m_x, dtype=float) / self.V
+
+    def upwind_fractions(self, X, X_riser, w):
+        """Influx mass fraction carried by each face: the upstream cell's for the direction of ``w``."""
+        X_d = np.append(X[1:], X_riser)
+        return np.where(w >= 0.0, X, X_d)
 
     def top_mass(self, y):
         """Content of the string-top compartment: minus the drained mass, ``(A_s/g) min(y, 0)`` (kg)."""
@@ -292,13 +306,18 @@ class Hydraulics:
         frac[:ns - 1] = np.clip((z[1:ns] - ell) / (z[1:ns] - z[:ns - 1]), 0.0, 1.0)
         return frac, float(np.clip((z[0] - ell) / z[0], 0.0, 1.0))
 
-    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, old_top, Cp, Cm, drained=None):
-        """Residual ``R(x)``, banded Jacobian and stick flags of the implicit-Euler equations at ``x``."""
+    def _residual_jacobian(self, x, m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, old_top, Cp, Cm, drained=None,
+                           exchange=None):
+        """Residual ``R(x)``, banded Jacobian and stick flags of the implicit-Euler equations at ``x``.
+
+        ``exchange = (X, Xu, t)``: the cells' influx mass fractions, the faces' upwind fractions and the
+        time at the end of the step, when the well has zones (:mod:`mpdlib.plant.wellsim.zones`).
+        """
         P = self.P
         y, w_t = x[0], x[1]
         p, w, h = x[2:2 * P + 2:2], x[3:2 * P + 2:2], x[2 * P + 2]
         y_old, wt_old = old_top
-        rho = self.c0 + self.c1 * p
+        rho = self.c0_mix + self.c1 * p
         M, p_out, dM, dpout = self.riser.state(h)
         F, dF = self.friction(w, rho, slope=True, w_t=w_t)
         Ft, dFt = F[-1], dF[-1]
@@ -327,6 +346,17 @@ class Hydraulics:
         w_up[1:] = w[:-1]
         R[2:2 * P + 2:2] = (self.V * rho - m_old) * inv_dt - (w_up - w)
         ab[2, 2:2 * P + 2:2] = self.cap * inv_dt
+        if exchange is not None:       # zones: sources, and the influx's own volume (m = V rho_mud - kappa m_x)
+            X, Xu, t = exchange
+            kap = self.zx.kappa
+            s, s_x, ds, ds_x, _ = self.zx.sources(p, rho, X, t)
+            Xu_up = np.empty(P)
+            Xu_up[0] = 0.0
+            Xu_up[1:] = Xu[:-1]
+            R[2:2 * P + 2:2] -= s + kap * (s_x + Xu_up * w_up - Xu * w)
+            ab[2, 2:2 * P + 2:2] -= ds + kap * ds_x
+            ab[3, 1:2 * P + 1:2] -= kap * Xu_up                 # d(mass_k)/d(w_{k-1})
+            ab[1, 3:2 * P + 2:2] += kap * Xu                    # d(mass_k)/d(w_k)
         # faces: I w/dt + F_v(w) = S(D + I w_old/dt; C+, C-)
         p_d, rho_d = self._p_d, self._rho_d
         p_d[:-1] = p[1:]
@@ -345,7 +375,7 @@ class Hydraulics:
         ab[2, 2 * P + 2] = dM * inv_dt
         return R, ab, s
 
-    def solve_step(self, state, old, dt, w_in, w_fill, w_out, rest_time=None, dsv_shut=False):
+    def solve_step(self, state, old, dt, w_in, w_fill, w_out, rest_time=None, dsv_shut=False, exchange=None):
         """Solve the implicit-Euler equations for the end of a step.
 
         Semismooth Newton with a backtracking line search on the residual scaled to
@@ -363,6 +393,8 @@ class Hydraulics:
             Time at rest of each face (s, ``NaN`` if moving) for the gel.
         dsv_shut : bool
             The DSV is shut at the start of the step.
+        exchange : tuple ``(X, Xu, t)``, optional
+            Influx mass fractions of the cells and faces and the time at the end of the step (wells with zones).
 
         Returns
         -------
@@ -384,7 +416,7 @@ class Hydraulics:
             finite = np.isfinite(Cm)                     # the DSV's reverse side stays closed
             Cp, Cm = Cp * drained[0], Cm.copy()
             Cm[finite] *= drained[0][finite]
-        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm, drained)
+        args = (m_old, w_old, M_old, inv_dt, w_in, w_fill, w_out, (y_old, wt_old), Cp, Cm, drained, exchange)
         scale = np.ones(self.N)
         scale[2:2 * P + 2:2] = dt / self.cap
         scale[0] = self.g * dt / self.A_s

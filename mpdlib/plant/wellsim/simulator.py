@@ -41,6 +41,12 @@ trapped in the annulus after a stop stays, and never exceeds that capacity; no
 smoothing width decides it. Extra keys: ``string_drained_m``, ``dsv_open``,
 ``n_stuck`` (faces at rest).
 
+Influx and loss (:mod:`mpdlib.plant.wellsim.zones`, ``WellSimConfig.zones``): the zones add their
+mass to the cell balances, so the total changes by ``dt (w_in + w_fill - w_out + w_influx -
+w_loss)`` per step, to round-off. Extra keys: ``q_influx``, ``q_loss`` (m^3/s at the zones),
+``influx_volume``, ``loss_volume`` (m^3), ``mass_influx_total``, ``mass_loss_total`` (kg), and the
+influx held in the annulus and in the riser (``influx_annulus_kg``, ``influx_riser_kg``).
+
 Other limitations: single-phase mud everywhere; static temperature field;
 rheology independent of pressure (and of temperature unless the mud's coefficients say
 otherwise, ``Mud.rheology``); riser column static (no friction); the drained
@@ -106,7 +112,7 @@ class WellSimulator:
         self.riser = RiserColumn(system, mud, c.temperature, geo.riser_area, geo.pump_depth,
                                  c.p0, c.rho_w, c.g)
         self.hyd = Hydraulics(self.grid, mud, c.temperature, self.riser, geo, c.g, c.q_eps,
-                              string=c.string, law=c.laminar)
+                              string=c.string, law=c.laminar, zones=c.zones)
         self.rho_pit = float(mud.density(c.p0, c.temperature.t_surface))
         self.pumps = {"in": Pump("q_in", c.main_pump), "out": Pump("q_out", c.extraction_pump),
                       "fill": Pump("q_fill", c.fill_pump)}
@@ -192,7 +198,20 @@ class WellSimulator:
         self.m_top = self.hyd.top_mass(self.y)
         self.rest_time = np.where(self.w == 0.0, 0.0, np.nan)
         self.dsv_shut = bool(self.hyd.dsv and w_in == 0.0)
+        self._reset_zones()
         return self.outputs()
+
+    def _reset_zones(self):
+        """No influx in the well, no exchange so far (zones of :mod:`mpdlib.plant.wellsim.zones`)."""
+        self.m_x = np.zeros(self.grid.n_cells)
+        self.m_x_riser = 0.0
+        self.hyd.set_tracer(self.m_x)
+        self.hyd.zx.set_gradient(self.p)
+        nz = len(self.hyd.zx.zones)
+        self.zone_q = np.zeros(nz)
+        self.zone_volume = np.zeros(nz)
+        self.mass_influx_total = 0.0
+        self.mass_loss_total = 0.0
 
     reset = steady_state
 
@@ -225,9 +244,15 @@ class WellSimulator:
 
     def _substep(self, dt):
         w_in, w_fill, w_out = self._pump_mass_flows()
+        exchange = None
+        if self.hyd.zx:
+            X = self.m_x / self.m
+            Xu = self.hyd.upwind_fractions(X, self.m_x_riser / self.M, self.w)
+            self.hyd.zx.set_gradient(self.p)
+            exchange = (X, Xu, self.t + dt)
         y, w_t, p, w, h, stuck, it = self.hyd.solve_step(
             (self.y, self.w_t, self.p, self.w, self.h), (self.y, self.w_t, self.m, self.w, self.M), dt,
-            w_in, w_fill, w_out, self.rest_time, self.dsv_shut)
+            w_in, w_fill, w_out, self.rest_time, self.dsv_shut, exchange)
         self._check_level(h, self.t + dt)
         # advance the masses with the converged fluxes (exact conservation)
         m_top = self.m_top + dt * (w_in - w_t)
@@ -240,9 +265,24 @@ class WellSimulator:
         w_up[0] = w_t
         w_up[1:] = w[:-1]
         m = self.m + dt * (w_up - w)
+        if exchange is not None:    # the zones' exchange at the converged pressures, and the influx carried along
+            s, s_x, _, _, q = self.hyd.zx.sources(p, self.hyd.density(p), X, self.t + dt)
+            m += dt * s
+            Xu_up = np.concatenate([[0.0], Xu[:-1]])
+            m_x = self.m_x + dt * (s_x + Xu_up * w_up - Xu * w)
+            m_x_riser = self.m_x_riser + dt * Xu[-1] * w[-1]
         M = self.M + dt * (w[-1] + w_fill - w_out)
         h = self.riser.level(M, h)
         self._check_level(h, self.t + dt)
+        if exchange is not None:
+            inf = self.hyd.zx.influx
+            self.m_x, self.m_x_riser = m_x, m_x_riser
+            self.hyd.set_tracer(m_x)
+            self.zone_q = q
+            self.zone_volume = self.zone_volume + dt * q
+            w_x = self.hyd.zx.rho_x * float(q[inf].sum())          # influx mass rate; s sums influx - loss
+            self.mass_influx_total += dt * w_x
+            self.mass_loss_total += dt * (w_x - float(s.sum()))
         self.m, self.M, self.w, self.h = m, M, w, h
         self.y, self.w_t, self.m_top = y, w_t, m_top
         self.rest_time = np.where(stuck, np.where(np.isfinite(self.rest_time), self.rest_time + dt, 0.0), np.nan)
@@ -311,7 +351,16 @@ class WellSimulator:
             "rate_limited_fill": pf.rate_limited, "p_bit_string": p_bs,
             "newton_iterations": self.iterations, "string_drained_m": self.drained_length(),
             "dsv_open": bool(self.hyd.dsv and not self.dsv_shut), "n_stuck": int(np.isfinite(self.rest_time).sum()),
+            **self._zone_outputs(),
         }
+
+    def _zone_outputs(self):
+        """Influx and loss: present rates (m^3/s at the zones), volumes and masses since the reset."""
+        inf = self.hyd.zx.influx
+        return {"q_influx": float(self.zone_q[inf].sum()), "q_loss": float(self.zone_q[~inf].sum()),
+                "influx_volume": float(self.zone_volume[inf].sum()), "loss_volume": float(self.zone_volume[~inf].sum()),
+                "mass_influx_total": self.mass_influx_total, "mass_loss_total": self.mass_loss_total,
+                "influx_annulus_kg": float(self.m_x.sum()), "influx_riser_kg": self.m_x_riser}
 
     def drained_length(self):
         """Length of string above the mud (m): where the pressure down the string reaches the gas pressure.
