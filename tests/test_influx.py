@@ -5,7 +5,7 @@ import pytest
 from filterpy.kalman import KalmanFilter
 
 from mpdlib.estimation.influx import (DetectorTuning, VolumeBalanceFilter, alarm_count, cusum, excursions,
-                                      first_alarm, inflow_fit)
+                                      first_alarm, inflow_fit, peaks, tail_threshold)
 from mpdlib.model.friction import Linear
 from mpdlib.model.simplified import SimplifiedModel
 from mpdlib.studies import kicks
@@ -67,6 +67,7 @@ def test_cusum_hand_worked():
     g = np.array([0, 1, 3, 0, 0, 2, 5, 1, 0, 4.0])
     assert excursions(g) == [(1, 3, 3.0), (5, 8, 5.0), (9, 10, 4.0)]
     assert alarm_count(g, [0.5, 3.5, 4.5, 6.0]).tolist() == [3, 2, 1, 0]
+    assert alarm_count(g, [0.5], start=2).tolist() == [2] and peaks(g, start=5).tolist() == [5.0, 4.0]
     assert first_alarm(g, 3.5) == (6, 4) and first_alarm(g, 3.5, start=7) == (9, 8)
     assert first_alarm(g, 10.0) == (None, None)
 
@@ -99,15 +100,29 @@ def test_the_inflow_fit_recovers_a_ramp_within_its_std():
     assert np.mean(np.abs(errs) < 2.0) >= 0.8                  # about 95 % within 2 sigma
 
 
-def test_calibration_takes_the_smallest_threshold_within_the_rate():
-    g = np.zeros((100, 1))
-    g[10:20, 0] = np.linspace(1, 9, 10)
-    g[50:60, 0] = np.linspace(1, 5, 10)
-    H, counts = kicks.calibrate(g, 24.0, 1.0, thresholds=np.array([2.0, 4.0, 6.0, 10.0]))
-    assert H == 6.0 and counts.tolist() == [2, 2, 1, 0]
-    assert kicks.calibrate(g, 24.0, 0.0, thresholds=np.array([2.0, 10.0]))[0] == 10.0
+def test_the_tail_fit_finds_the_threshold_of_an_exponential_tail():
+    rng = np.random.default_rng(4)
+    pk = rng.exponential(1.0, 20000)                   # 2000 excursions a day for 10 days, exp(-H) tail
+    H, theta, h_b = tail_threshold(pk, 10.0, 0.5, n_tail=200)
+    assert theta == pytest.approx(1.0, rel=0.2)
+    assert H == pytest.approx(np.log(2000.0 / 0.5), abs=0.3)      # analytic: rate 2000 exp(-H) = 0.5
+    with pytest.raises(ValueError, match="n_tail"):
+        tail_threshold(pk[:10], 1.0, 0.5)
+
+
+def test_calibration_sets_the_threshold_from_the_tail_with_a_margin():
+    rng = np.random.default_rng(5)
+    g = np.zeros(60 * 500)
+    for i, p in enumerate(rng.exponential(1.0, 500)):      # 500 triangular excursions in 1 day
+        g[60 * i + 1:60 * i + 11] = p * np.r_[np.linspace(0.1, 1.0, 5), np.linspace(0.8, 0.1, 5)]
+    grid = np.arange(2.0, 20.01, 0.5)
+    H, counts, tail = kicks.calibrate(g[:, None], 24.0, 1.0, thresholds=grid)
+    want = np.log(500.0 / (1.0 / kicks.FA_MARGIN))                     # rate 500 exp(-H) = 0.5 per day
+    assert abs(tail["tail_threshold"] - want) < 1.5 and H >= tail["tail_threshold"] and H - 0.5 < max(
+        tail["tail_threshold"], grid[np.flatnonzero(counts <= 0.5)[0]])
+    assert counts[grid.tolist().index(H)] == 0
     with pytest.raises(ValueError, match="fa_per_day"):
-        kicks.calibrate(g, 24.0, 0.0, thresholds=np.array([2.0, 4.0]))
+        kicks.calibrate(g[:, None], 24.0, 0.0, thresholds=grid)
 
 
 def test_scenarios_are_sized_against_the_well_and_refused_when_they_cannot_be_shut():
@@ -150,3 +165,23 @@ def test_a_short_detection_run_on_the_high_fidelity_well():
     k = kicks.summarize(rows)
     assert k["n_detected"] == 3 and k["n_missed"] == 0 and k["median_volume_at_detection_m3"] < 0.5
     assert all(abs(r["volume_est_m3"] - r["volume_m3"]) < 3 * r["volume_std_m3"] for r in rows)
+
+
+def test_the_chapter_metrics_hold_the_issue_keys_and_the_page_judges_them():
+    from mpdlib.report import kickpage
+    cfg = kicks.KickChapter(event="loss", systems=["agr"], index_lpm_per_bar=[50.0], dp_steady_bar=[5.0],
+                            dp_flow_change_bar=[1.0], seeds=2, calibration_seeds=1, validation_seeds=1,
+                            wellsim_cells=20, estimator_run=False)
+    M = kicks.chapter_metrics(kicks.run_chapter(cfg), cfg)
+    e = M["agr"]
+    for key in ("median_volume_at_detection_m3", "median_delay_s", "missed_fraction", "false_alarms_per_day"):
+        assert np.isfinite(e[key]), key
+    assert e["n_events"] == 4 and len(e["by_scenario"]) == 2 and set(e["by_timing"]) == {"steady", "flow_change"}
+    assert len(e["roc"]["threshold"]) == len(e["roc"]["false_alarms_per_day"]) == len(kicks.THRESHOLDS)
+    assert e["threshold"] in e["roc"]["threshold"] and e["hours_calibration"] > 3.0
+    ok = kickpage.targets_met(e)
+    assert ok == (e["median_volume_at_detection_m3"] <= 0.5 and e["n_missed"] == 0
+                  and e["false_alarms_per_day"] <= 1.0)
+    (it,) = kickpage.summary_items(M, ["agr"], "loss")
+    assert it["verdict"] == ("targets met" if ok else "targets not met in AGR") and it["section"] == "9.2"
+    assert kickpage.targets_met({**e, "n_missed": 1}) is False

@@ -216,13 +216,39 @@ def excursions(g):
     return [(int(s), int(e), float(g[s:e].max())) for s, e in zip(starts, ends)]
 
 
-def alarm_count(g, thresholds):
-    """Number of alarms of CUSUM path(s) ``g`` (N,) or (N, R) for each threshold: excursions that cross it."""
+def peaks(g, start=0):
+    """Peaks of the excursions of CUSUM path(s) ``g`` (N,) or (N, R) that begin at step ``start`` or later."""
     g = np.asarray(g, dtype=float)
     cols = g.reshape(g.shape[0], -1).T
-    peaks = np.concatenate([[p for _, _, p in excursions(c)] for c in cols] or [[]])
+    return np.array([p for c in cols for s, _, p in excursions(c) if s >= start], dtype=float)
+
+
+def alarm_count(g, thresholds, start=0):
+    """Number of alarms of CUSUM path(s) ``g`` for each threshold: excursions from ``start`` on that cross it."""
+    pk = peaks(g, start)
     th = np.atleast_1d(np.asarray(thresholds, dtype=float))
-    return np.array([(peaks > h).sum() for h in th], dtype=int)
+    return np.array([(pk > h).sum() for h in th], dtype=int)
+
+
+def tail_threshold(pk, days, rate, n_tail=20):
+    """The threshold at which the excursion peaks ``pk`` of ``days`` of alarm-free data cross at ``rate`` per day.
+
+    A CUSUM's excursion peaks have an exponential tail (for white innovations with drift ``ν0`` the
+    exceedance rate falls as ``exp(-2 ν0 H)``). Above the level ``H_b`` of the ``n_tail``-th largest peak the
+    excesses are fitted by maximum likelihood (their mean is ``1/θ``), and the rate extrapolated:
+    ``λ(H) = (n_tail / days) exp(-θ (H - H_b))``, so ``H = H_b + ln(n_tail / (days rate)) / θ`` (never below
+    ``H_b``). This uses the whole tail, not the one largest peak, so a rate lower than the data's span
+    can be reached.
+
+    Returns ``(H, theta, H_b)``.
+    """
+    pk = np.sort(np.asarray(pk, dtype=float))[::-1]
+    if len(pk) <= n_tail:
+        raise ValueError(f"{len(pk)} excursion peaks in the kick-free runs; the tail fit needs more than "
+                         f"n_tail = {n_tail}: give more kick-free runs")
+    h_b = float(pk[n_tail])
+    theta = 1.0 / float(np.mean(pk[:n_tail] - h_b))
+    return h_b + max(0.0, np.log(n_tail / (days * rate)) / theta), theta, h_b
 
 
 def first_alarm(g, threshold, start=0):
@@ -245,7 +271,12 @@ def inflow_fit(flt, z, u, x_ref, h_std, onset_max=None, n_onsets=120):
     white noise ``sigma_pout``, as ``k (b + q max(t_j - t_0, 0) / A)``: a level error ``b`` at the reference
     (prior std ``h_std``) and a ramp of rate ``q`` from the onset ``t_0``. The onset is unknown: the fit is made
     for ``n_onsets`` onsets spread over the samples and averaged with the weights of their likelihoods
-    (``exp(-chi^2/2)``, a flat prior on the onset), so the stds hold the onset's uncertainty as well.
+    (``exp(-chi^2/2)``, a flat prior on the onset), so the stds hold the onset's uncertainty as well. Each
+    change of the main pump in the window adds one more unknown: the error of the lag model's return flow,
+    a level error ``e_c (1 - exp(-(t - t_c)/tau)) / A`` from the change's end ``t_c`` on, with the prior std
+    ``ε sqrt(Δq_ref |Δq|) tau`` of the filter's own lag noise (:attr:`DetectorTuning.lag_error`). Where the
+    best fit leaves more residual than the sensor noise explains (chi^2 per degree of freedom above 1), the
+    variances and the chi^2 are scaled by it.
 
     Parameters
     ----------
@@ -283,18 +314,33 @@ def inflow_fit(flt, z, u, x_ref, h_std, onset_max=None, n_onsets=120):
     t = flt.dt * np.arange(n)[ok]
     var = float(flt.kf.R[0, 0])
     A = flt.model.well.A
+    # the lag model's errors after each change of the main pump (a ramp is one change, ending at its last step)
+    dq = np.diff(u[:, 0])
+    moving = np.abs(dq) > 0.0
+    ends = np.flatnonzero(moving & ~np.r_[moving[1:], False]) + 1
+    starts = np.flatnonzero(moving & ~np.r_[False, moving[:-1]]) + 1
+    size = np.array([abs(u[e, 0] - u[b - 1, 0]) for b, e in zip(starts, ends)])
+    t_all = flt.dt * np.arange(n)
+    lag = [np.where(t_all >= t_all[e], 1.0 - np.exp(-(t_all - t_all[e]) / flt.tau), 0.0)[ok] / A for e in ends]
+    prior = [1.0 / h_std ** 2] + [1.0 / (flt.tuning.lag_error ** 2 * flt.Q_REF * max(c, 1e-9) * flt.tau ** 2)
+                                  for c in size]
     fits = []
     last = len(t) - 2 if onset_max is None else int(np.searchsorted(np.flatnonzero(ok), onset_max))
     for i0 in np.unique(np.linspace(0, max(min(last, len(t) - 2), 0), n_onsets).astype(int)):
-        Phi = flt.k * np.stack([np.maximum(t - t[i0], 0.0) / A, np.ones(len(t))], axis=1)
-        J = Phi.T @ Phi / var + np.diag([0.0, 1.0 / h_std ** 2])
+        Phi = flt.k * np.stack([np.maximum(t - t[i0], 0.0) / A, np.ones(len(t)), *lag], axis=1)
+        P0 = np.diag([0.0, *prior])
+        J = Phi.T @ Phi / var + P0
         theta = np.linalg.solve(J, Phi.T @ r / var)
-        chi2 = float(np.sum((r - Phi @ theta) ** 2) / var + theta[1] ** 2 / h_std ** 2)
+        chi2 = float(np.sum((r - Phi @ theta) ** 2) / var + theta @ P0 @ theta)
         span = t[-1] - t[i0]
         q_var = float(np.linalg.inv(J)[0, 0])
         fits.append((chi2, i0, theta[0], q_var, theta[0] * span, q_var * span ** 2))
     chi2, i0, q, q_var, v, v_var = (np.array(c) for c in zip(*fits))
-    w = np.exp(-(chi2 - chi2.min()) / 2.0)
+    # a ramp that bends (a kick that grows), or a well that is not white noise about the model, leaves more
+    # residual than the sensor's noise: the variances are scaled by the best fit's chi^2 per degree of freedom
+    scale = max(1.0, float(chi2.min()) / max(len(t) - 2, 1))
+    q_var, v_var = q_var * scale, v_var * scale
+    w = np.exp(-(chi2 - chi2.min()) / (2.0 * scale))
     w /= w.sum()
     q_m, v_m = float(w @ q), float(w @ v)
     best = int(i0[np.argmax(w)])

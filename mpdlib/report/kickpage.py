@@ -232,22 +232,25 @@ def estimator_table(metrics, systems, event):
 def summary_items(metrics, systems, event):
     """The chapter's summary box: the KPIs against the targets, per system, and what the estimator does."""
     w = WORDS[event]
-    items = []
+    found, met = [], []
     for s in systems:
         m = metrics[s]
-        ok = targets_met(m)
-        items.append(item(
-            f"Thesis 9.2: {w['fluid']} is not simulated and should be investigated; chapter 2: the riser volume "
-            f"shows it. Target: median {w['fluid']} volume at detection ≤ 0.5 m³, none missed before 1 m³, at most "
-            f"one false alarm per day, threshold set on kick-free runs",
-            f"{s.upper()}: median volume at detection {m['median_volume_at_detection_m3']:.2f} m³ after "
-            f"{m['median_delay_s']:.0f} s (median); {m['n_missed']} of {m['n_events']} missed; "
-            f"{m['false_alarms_per_day']:.2f} false alarms per day on {m['hours_validation']:.0f} h of fresh kick-free "
-            f"noise, at the threshold set on {m['hours_calibration']:.0f} h of others",
-            "targets met" if ok else "targets not met", "our high-fidelity well",
-            f"{m['n_events']} {w['noun']} runs over {len(m['by_scenario'])} scenario wells; "
-            f"{m['n_undetected_below_miss']} ran out undetected below 1 m³ (largest "
-            f"{m['max_final_volume_undetected_m3']:.2f} m³), the zone having stopped flowing.", section="9.2"))
+        met.append(targets_met(m))
+        found.append(f"{s.upper()}: median volume at detection {m['median_volume_at_detection_m3']:.2f} m³ after "
+                     f"{m['median_delay_s']:.0f} s (median), {m['n_missed']} of {m['n_events']} missed, "
+                     f"{m['false_alarms_per_day']:.2f} false alarms per day on {m['hours_validation']:.0f} h of fresh "
+                     f"kick-free noise")
+    undetected = ", ".join(f"{s.upper()} {metrics[s]['n_undetected_below_miss']} (largest "
+                           f"{metrics[s]['max_final_volume_undetected_m3']:.2f} m³)" for s in systems)
+    verdict = ("targets met" + (" in both systems" if len(systems) > 1 else "") if all(met) else
+               "targets not met in " + ", ".join(s.upper() for s, ok in zip(systems, met) if not ok))
+    items = [item(
+        f"9.2: {w['fluid']} is not simulated and should be investigated; chapter 2: the riser volume shows it. "
+        f"Targets: median {w['fluid']} volume at detection ≤ 0.5 m³, none missed before 1 m³, at most one false "
+        f"alarm per day, the threshold set on kick-free runs",
+        "; ".join(found), verdict, "our high-fidelity well",
+        f"The threshold comes from other kick-free runs than those that measure the false alarms. Runs that ended "
+        f"undetected below 1 m³, the zone having stopped flowing: {undetected}.", section="9.2")]
     est = [(s, metrics[s]["estimator"]) for s in systems if "estimator" in metrics[s]]
     if est:
         parts = [f"{s.upper()}: level {e['event']['dh_true_m'] - e['clean']['dh_true_m']:+.2f} m true against "
@@ -255,11 +258,13 @@ def summary_items(metrics, systems, event):
                  f"{e['event']['drho_est_kgm3'] - e['clean']['drho_est_kgm3']:+.2f} kg/m³ estimated against "
                  f"{e['event']['drho_true_kgm3'] - e['clean']['drho_true_kgm3']:+.2f} true; largest BHP error "
                  f"{e['event']['bhp_err_max_after_bar']:.2f} bar" for s, e in est]
-        absorbs = any(abs(e["event"]["dh_est_m"] - e["event"]["dh_true_m"]) > 0.5 for _, e in est)
+        miss = max(abs((e["event"]["dh_est_m"] - e["clean"]["dh_est_m"])
+                       - (e["event"]["dh_true_m"] - e["clean"]["dh_true_m"])) for _, e in est)
         items.append(item(
             f"Does the estimator of chapters 5-7 (no detector) absorb a {w['noun']} into its density state?",
             "; ".join(parts) + " (changes from the event to the end, against the event-free twin)",
-            "in part: the level and density states share it" if absorbs else "no: the level state takes it",
+            f"yes, in part: its density moves and its level misses the true change by up to {miss:.1f} m"
+            if miss > 0.5 else "no: its level takes the change",
             "our high-fidelity well", "BHP every 30 s, 30 s late; the compressible design model; the live-data "
             "guard on, as in every single run."))
     return items
@@ -284,13 +289,16 @@ def intro(cfg):
         "30 s late, every 30 s, and not at all below 400 l/min, so at a connection, when a kick is most likely, "
         "it is silent; p_out sees the level every second in both systems. Why not an inflow state in the "
         "augmented EKF alone: the EKF's density state shares the level's signal (see the last section), while "
-        "the level filter has no density to hide a kick in. At an alarm a second estimate, fitted to the p_out "
-        "since the test's onset, gives the rate and the volume with their std, the onset's uncertainty included.\n\n"
+        "the level filter has no density to hide a kick in. At an alarm a second estimate, fitted to the p_out of "
+        "the hour before it (a ramp from an unknown onset, and the lag's error after each flow change), gives "
+        "the rate and the volume with their std, the onset's uncertainty included.\n\n"
         f"**The threshold** comes from kick-free runs only: the studies' profiles (nominal, high flow, level "
         f"steps, nominal: flow steps, ramps and a connection) strung into a 3.4 h cycle, recorded once per system "
-        f"and replayed with {cfg.calibration_seeds} noise seeds; the smallest threshold with at most "
-        f"{cfg.fa_per_day:g} false alarm per day on those is kept, and {cfg.validation_seeds} other seeds measure "
-        f"its false-alarm rate. Then every scenario well (timing × size, each recorded once) is replayed with "
+        f"and replayed with {cfg.calibration_seeds} noise seeds (the first {kicks.STARTUP_S:g} s of each, while the "
+        f"filters settle, not counted). The CUSUM's excursion peaks have an exponential tail; fitted to their 20 "
+        f"largest, it gives the threshold for {cfg.fa_per_day / kicks.FA_MARGIN:g} false alarms per day (a margin "
+        f"of {kicks.FA_MARGIN:g} on the target of {cfg.fa_per_day:g}), and {cfg.validation_seeds} other seeds "
+        f"measure the false-alarm rate at that threshold. Then every scenario well (timing × size, each recorded once) is replayed with "
         f"{cfg.seeds} seeds. A {w['noun']} is missed when its volume reaches {cfg.v_miss_m3:g} m³ before the alarm; "
         f"a run ends (the well is shut in) at {cfg.v_stop_m3:g} m³.")
 

@@ -22,12 +22,21 @@ import numpy as np
 
 from mpdlib import units
 from mpdlib.estimation.influx import (DetectorTuning, VolumeBalanceFilter, alarm_count, cusum, first_alarm,
-                                      inflow_fit)
+                                      inflow_fit, peaks, tail_threshold)
 from mpdlib.studies import kickscenarios as ks
 from mpdlib.studies.schema import Schema, param
 
 THRESHOLDS = np.round(np.arange(2.0, 40.01, 0.5), 6)
 """The CUSUM thresholds the calibration and the ROC-like curve scan (innovation stds)."""
+
+STARTUP_S = 300.0
+"""Kick-free runs count false alarms from this time on: before it the filters are still settling from their
+initial estimate (on a rig they would have been running for hours), s."""
+
+FA_MARGIN = 4.0
+"""The threshold is set for ``fa_per_day / FA_MARGIN`` on the calibration runs. A rate fitted to two days of
+data is uncertain by a factor of about two, and a Poisson count at a quarter of the target exceeds the target in
+a two-day validation (3 alarms or more) with a probability of about 1.4 %."""
 
 
 @dataclass(frozen=True)
@@ -50,8 +59,8 @@ class KickChapter(Schema):
                                     lo=0.0, hi=100.0, lo_open=True, kind="floats")
     seeds: int = param(10, "noise realisations per scenario well", lo=1, hi=1000)
     seed: int = param(1, "first seed of the sensor noise", lo=0)
-    calibration_seeds: int = param(8, "kick-free cycles (3.4 h each) that set the threshold", lo=1, hi=1000)
-    validation_seeds: int = param(8, "kick-free cycles, other noise, that measure the false-alarm rate", lo=1,
+    calibration_seeds: int = param(32, "kick-free cycles (3.4 h each) that set the threshold", lo=1, hi=1000)
+    validation_seeds: int = param(32, "kick-free cycles, other noise, that measure the false-alarm rate", lo=1,
                                   hi=1000)
     fa_per_day: float = param(1.0, "false alarms per day the threshold is set for", "1/day", lo=0.0)
     sigma_pout_bar: float = param(0.05, "p_out noise std", "bar", lo=0.0, lo_open=True, hi=5.0)
@@ -185,8 +194,9 @@ def event_keys(event):
     return ("q_influx", "influx_volume") if event == "kick" else ("q_loss", "loss_volume")
 
 
-FIT_WINDOW_S = 600.0
-"""The inflow fit at an alarm starts this long before the CUSUM's onset (the last zero before the alarm), s."""
+FIT_WINDOW_S = 3600.0
+"""The inflow fit at an alarm uses the p_out of this long before the alarm (or from the run's start), s: a slow
+kick may have flowed for long before the CUSUM's statistic last left zero."""
 
 
 def evaluate(rec, det, event, threshold, v_miss, estimate=True):
@@ -195,8 +205,8 @@ def evaluate(rec, det, event, threshold, v_miss, estimate=True):
     A run is **missed** when the volume reaches ``v_miss`` before the alarm; **undetected** when it has no alarm
     and its volume never reaches ``v_miss`` (the zone stopped flowing first). With ``estimate`` the inflow's
     rate and volume at the alarm are estimated (:func:`~mpdlib.estimation.influx.inflow_fit`) from the p_out
-    of the run since :data:`FIT_WINDOW_S` before the CUSUM's onset ``k0``, with onsets up to a quarter of the way
-    from ``k0`` to the alarm.
+    of the run since :data:`FIT_WINDOW_S` before the alarm, with onsets up to a quarter of the way from the
+    CUSUM's onset ``k0`` (its last zero) to the alarm.
     """
     qk, vk = event_keys(event)
     g = det["g_kick" if event == "kick" else "g_loss"]
@@ -218,7 +228,7 @@ def evaluate(rec, det, event, threshold, v_miss, estimate=True):
             row.update(alarm_s=float(rec["t"][k]), delay_s=float(rec["t"][k] - rec["t"][on]),
                        volume_m3=float(rec[vk][k]), rate_lpm=float(units.m3s_to_lpm(rec[qk][k])))
             if estimate:
-                j = max(0, k0 - int(round(FIT_WINDOW_S / det["test"].dt)))
+                j = max(0, k - int(round(FIT_WINDOW_S / det["test"].dt)))
                 u = np.stack([rec["q_in"][j:k + 1], rec["q_fill"][j:k + 1] - rec["q_out"][j:k + 1]], axis=1)
                 fit = inflow_fit(det["test"], det["z"][j:k + 1, r], u, det["x_test"][j, :, r],
                                  float(det["h_test_std"][j]), onset_max=k0 - j + (k - k0) // 4)
@@ -256,14 +266,25 @@ def summarize(rows):
             "rate_coverage_2sigma": float(np.mean(cover_q)) if est else float("nan")}
 
 
-def calibrate(g_calib, hours, target, thresholds=THRESHOLDS):
-    """The smallest threshold whose alarms on the kick-free calibration runs are at most ``target`` per day."""
-    counts = alarm_count(g_calib, thresholds)
-    ok = np.flatnonzero(counts <= target * hours / 24.0)
-    if ok.size == 0:
+def calibrate(g_calib, hours, target, thresholds=THRESHOLDS, start=0):
+    """The threshold for ``target`` false alarms per day on the kick-free calibration runs, and their counts.
+
+    :func:`~mpdlib.estimation.influx.tail_threshold` at ``target / FA_MARGIN``, rounded up to the grid
+    ``thresholds``; and never below the smallest grid threshold the calibration runs themselves keep at or
+    below ``target / FA_MARGIN`` per day.
+    """
+    counts = alarm_count(g_calib, thresholds, start)
+    rate = target / FA_MARGIN
+    ok = np.flatnonzero(counts <= rate * hours / 24.0)
+    if ok.size == 0 or target <= 0.0:
         raise ValueError(f"no threshold up to {thresholds[-1]:g} keeps the kick-free false alarms at or below "
-                         f"fa_per_day = {target:g}; allowed: a larger fa_per_day or drift")
-    return float(thresholds[ok[0]]), counts
+                         f"fa_per_day / {FA_MARGIN:g} = {rate:g}; allowed: fa_per_day > 0, or a larger drift")
+    h_tail, theta, h_b = tail_threshold(peaks(g_calib, start), hours / 24.0, rate)
+    above = np.flatnonzero(thresholds >= max(h_tail, thresholds[ok[0]]))
+    if above.size == 0:
+        raise ValueError(f"the kick-free runs need a threshold of {h_tail:.1f}, above the largest of the grid "
+                         f"({thresholds[-1]:g}); allowed: a larger fa_per_day or drift")
+    return float(thresholds[above[0]]), counts, {"tail_theta": theta, "tail_base": h_b, "tail_threshold": h_tail}
 
 
 def run_system(cfg, system, progress=None):
@@ -274,17 +295,17 @@ def run_system(cfg, system, progress=None):
     say(f"{system}: kick-free cycle")
     free_tab = ks.kickfree_table(system)
     free = sr.record(free_tab)
-    hours_cycle = free_tab[-1][0] / 3600.0
     calib = sr.detect(free, seeds_of(cfg, 1, cfg.calibration_seeds))
     valid = sr.detect(free, seeds_of(cfg, 2, cfg.validation_seeds))
-    h_cal, h_val = hours_cycle * cfg.calibration_seeds, hours_cycle * cfg.validation_seeds
-    H, counts_cal = calibrate(calib[side], h_cal, cfg.fa_per_day)
-    counts_val = alarm_count(valid[side], THRESHOLDS)
-    scenarios, rows_at = [], {}
+    counted = (free_tab[-1][0] - STARTUP_S) / 3600.0
+    h_cal, h_val = counted * cfg.calibration_seeds, counted * cfg.validation_seeds
+    start = int(STARTUP_S)
+    H, counts_cal, tail = calibrate(calib[side], h_cal, cfg.fa_per_day, start=start)
+    counts_val = alarm_count(valid[side], THRESHOLDS, start)
+    scenarios = []
     for timing in ks.TIMINGS[cfg.event]:
         sizes = cfg.sizes(timing)
-        t_end = max(ks.run_length(cfg.event, timing, s) for s in sizes)
-        base = sr.record(ks.scenario_table(cfg.event, timing, system, t_end))
+        base = sr.record(ks.scenario_table(cfg.event, timing, system, ks.reference_length(timing)))
         ref = ks.reference_bhp(cfg.event, timing, base)
         for size in sizes:
             say(f"{system}: {cfg.event} at {timing}, index {size[0]:g} l/min/bar, dp {size[1]:g} bar")
@@ -296,7 +317,7 @@ def run_system(cfg, system, progress=None):
     for s in scenarios:
         s["rows"] = evaluate(s["rec"], s["det"], cfg.event, H, cfg.v_miss_m3)
     roc = roc_curve(scenarios, cfg, counts_val, h_val)
-    return {"sr": sr, "free": free, "calib": calib, "valid": valid, "threshold": H, "side": side,
+    return {"sr": sr, "free": free, "calib": calib, "valid": valid, "threshold": H, "side": side, "tail": tail,
             "hours_calibration": h_cal, "hours_validation": h_val, "counts_calibration": counts_cal,
             "counts_validation": counts_val, "scenarios": scenarios, "roc": roc}
 
@@ -403,7 +424,7 @@ def system_metrics(res, cfg):
     entry = {"median_volume_at_detection_m3": k["median_volume_at_detection_m3"],
              "median_delay_s": k["median_delay_s"], "missed_fraction": k["missed_fraction"],
              "false_alarms_per_day": float(fa_val), "false_alarms_per_day_calibration": float(fa_cal),
-             "threshold": res["threshold"], "hours_calibration": res["hours_calibration"],
+             "threshold": res["threshold"], **res["tail"], "hours_calibration": res["hours_calibration"],
              "hours_validation": res["hours_validation"], **{key: v for key, v in k.items()
                                                              if key not in ("median_volume_at_detection_m3",
                                                                             "median_delay_s", "missed_fraction")}}

@@ -144,6 +144,13 @@ def record(plant, prof, t_end, dt, v_stop=None):
     return out
 
 
+def reference_length(timing):
+    """Length of the zone-free run that gives a scenario's reference BHP (:func:`reference_bhp`), s: to the end
+    of the pumps-off time of a connection, ten minutes past a flow change, a minute past the event otherwise."""
+    return {"connection": T_EVENT + 90.0 + CONNECTION_S, "flow_change": T_EVENT + RAMP_S + 600.0}.get(
+        timing, T_EVENT + 60.0)
+
+
 def run_length(event, timing, size, v_target=1.2, lo=1200.0, hi=7200.0):
     """Length of a scenario's run, s: long enough for the initial rate to bring ``v_target`` m^3, within [lo, hi]
     after the event (a connection: 1200 s after the pumps are back)."""

@@ -14,6 +14,11 @@ discretised with implicit (backward) Euler over a step ``dt``:
 
       (m_k(p_k) - m_k^old)/dt = w_{k-1} - w_k,        w_{-1} = w_t
 
+  plus, in the cell of an influx or loss zone (:mod:`mpdlib.plant.wellsim.zones`), the zone's
+  mass rate ``s_k(p_k)``; with influx in the well the cell's mass is ``V_k rho(p_k, T_k) - kappa
+  m_x,k``, its influx mass ``m_x,k`` carried at the upwind faces' mass fractions (of the
+  step's start) and solved with the step, so the influx takes its own volume exactly
+
 * momentum balance of face ``f`` from node ``u`` to node ``d`` (``(L/A) dw/dt``),
   with the driving pressure difference ``D_f = p_u - p_d + g int_u^d rho dz``::
 

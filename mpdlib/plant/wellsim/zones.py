@@ -34,8 +34,9 @@ which is exact for two liquids of equal compressibility with volumes that add. T
 influx therefore takes its own volume in the well (it pushes out as much mud volume as it
 occupies) and lightens the column above the zone. Influx that reaches the riser is
 counted (``influx_riser_kg``) and then treated as mud there: the riser column holds one
-liquid. The annulus of the thesis's well holds 433 m^3, so in the runs of this book no
-influx reaches the riser.
+liquid. The annulus of the thesis's well holds 433 m^3, nearly five hours of flow at
+1500 l/min, so the influx of a kick at the bit stays in the annulus for the hour a detection
+run lasts.
 """
 
 from dataclasses import dataclass
