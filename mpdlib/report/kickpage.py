@@ -15,6 +15,12 @@ WORDS = {"kick": {"noun": "kick", "fluid": "influx", "index": "productivity inde
 TIMING_LABELS = {"steady": "steady drilling (1300 l/min)", "flow_change": "during a flow change",
                  "connection": "during a connection (pumps off)"}
 TIMING_MARKERS = {"steady": "o", "flow_change": "s", "connection": "^"}
+TIMING_SHORT = {"steady": "steady", "flow_change": "flow change", "connection": "connection"}
+
+
+def secs(v):
+    """A time in whole seconds for a table ('—' when there is none)."""
+    return "—" if v is None or not np.isfinite(v) else f"{v:.0f}"
 
 TARGETS = {"median_volume_at_detection_m3": 0.5, "missed_fraction": 0.0, "false_alarms_per_day": 1.0}
 """The issue's targets: median volume at detection, missed fraction (before 1 m^3), false alarms per day."""
@@ -186,7 +192,7 @@ def kpi_table(metrics, systems):
     rows = []
     for s in systems:
         m = metrics[s]
-        rows.append([s.upper(), fmt(m["median_volume_at_detection_m3"]), fmt(m["median_delay_s"], 0),
+        rows.append([s.upper(), fmt(m["median_volume_at_detection_m3"]), secs(m["median_delay_s"]),
                      f"{m['n_missed']} of {m['n_events']} ({fmt(m['missed_fraction'])})",
                      fmt(m["false_alarms_per_day"]), fmt(m["false_alarms_per_day_calibration"]),
                      fmt(m["threshold"]), f"{m['hours_calibration']:.1f} + {m['hours_validation']:.1f}",
@@ -197,16 +203,15 @@ def kpi_table(metrics, systems):
 def scenario_table(metrics, system, event):
     """Per scenario: size, initial rate, detected runs, median delay and volume, and the estimate's quality."""
     w = WORDS[event]
-    head = ["timing", f"{w['index']} [l/min/bar]", f"{w['dp']} [bar]", "initial rate [l/min]", "detected",
-            "median delay [s]", "median volume [m³]", "largest volume [m³]", "volume estimate: median error [m³]",
-            "volume within ±2σ", "rate within ±2σ"]
+    head = ["timing", "index × dp [l/min/bar × bar]", "initial rate [l/min]", "detected", "median delay [s]",
+            "volume at alarm: median / largest [m³]", f"{w['fluid']} in the run [m³]", "estimate within ±2σ"]
     rows = []
     for sc in metrics[system]["by_scenario"]:
-        rows.append([TIMING_LABELS[sc["timing"]], fmt(sc["index_lpm_per_bar"]), fmt(sc["dp_bar"]),
+        rows.append([TIMING_SHORT[sc["timing"]], f"{fmt(sc['index_lpm_per_bar'])} × {fmt(sc['dp_bar'])}",
                      fmt(sc["initial_rate_lpm"]), f"{sc['n_detected']} of {sc['n_events']}",
-                     fmt(sc["median_delay_s"], 0), fmt(sc["median_volume_at_detection_m3"]),
-                     fmt(sc["max_volume_at_detection_m3"]), fmt(sc["volume_est_error_median_m3"]),
-                     fmt(sc["volume_coverage_2sigma"]), fmt(sc["rate_coverage_2sigma"])])
+                     secs(sc["median_delay_s"]),
+                     f"{fmt(sc['median_volume_at_detection_m3'])} / {fmt(sc['max_volume_at_detection_m3'])}",
+                     fmt(sc["final_volume_m3"]), fmt(sc["volume_coverage_2sigma"])])
     return markdown_table(head, rows)
 
 
@@ -225,7 +230,7 @@ def estimator_table(metrics, systems, event):
             rows.append([s.upper(), label, f"{r['dh_true_m']:.2f} / {r['dh_est_m']:.2f}",
                          f"{r['drho_true_kgm3']:.2f} / {r['drho_est_kgm3']:.2f}", fmt(r["bhp_err_max_after_bar"]),
                          fmt(r["bhp_coverage_2sigma_after"]),
-                         (fmt(e["alarm_s"], 0) if e["alarm_s"] is not None else "none") if name == "event" else "–"])
+                         (secs(e["alarm_s"]) if e["alarm_s"] is not None else "none") if name == "event" else "–"])
     return markdown_table(head, rows)
 
 
@@ -245,7 +250,8 @@ def summary_items(metrics, systems, event):
     verdict = ("targets met" + (" in both systems" if len(systems) > 1 else "") if all(met) else
                "targets not met in " + ", ".join(s.upper() for s, ok in zip(systems, met) if not ok))
     items = [item(
-        f"9.2: {w['fluid']} is not simulated and should be investigated; chapter 2: the riser volume shows it. "
+        f"{w['fluid'].capitalize()} is not simulated and should be investigated; chapter 2: the riser volume "
+        f"shows it. "
         f"Targets: median {w['fluid']} volume at detection ≤ 0.5 m³, none missed before 1 m³, at most one false "
         f"alarm per day, the threshold set on kick-free runs",
         "; ".join(found), verdict, "our high-fidelity well",
@@ -278,8 +284,7 @@ def intro(cfg):
     return (
         f"Thesis section 9.2 leaves influx and loss out of its simulations; chapter 2 says the dual-gradient "
         f"riser makes them \"relatively easy to detect ... by monitoring the volume of the riser fluid\". Here "
-        f"{what} in our high-fidelity well (`mpdlib.plant.wellsim.zones`: a zone at "
-        f"{'the bit' if cfg.zone_depth_m is None else f'{cfg.zone_depth_m:g} m'} with a {w['index']}, "
+        f"{what} in our high-fidelity well (`mpdlib.plant.wellsim.zones`: a zone at the bit with a {w['index']}, "
         f"{'the reservoir liquid tracked through the annulus' if cfg.event == 'kick' else 'the annulus fluid leaving at its own density'}, "
         f"mass conserved to round-off), and the rig has what it has: the pump flows, p_out every second "
         f"(σ = {cfg.sigma_pout_bar:g} bar) and mud-pulse BHP.\n\n"

@@ -70,8 +70,6 @@ class KickChapter(Schema):
                              lo_open=True, hi=100.0)
     rho_influx_kgm3: float = param(1030.0, "density of the reservoir liquid at the zone (kicks)", "kg/m^3", lo=500.0,
                                    hi=2500.0)
-    zone_depth_m: float = param(None, "depth of the zone (empty: the bit, at total depth)", "m", lo=0.0,
-                                lo_open=True, kind="float")
     drift: float = param(DetectorTuning.drift, "CUSUM reference value", "innovation stds", lo=0.0, hi=10.0)
     q_h_m: float = param(DetectorTuning.q_h, "random walk of the level in the detector", "m/sqrt(s)", lo=0.0,
                          hi=1.0)
@@ -116,9 +114,8 @@ class SystemRun:
         self.model = SimplifiedModel(system, self.spec.design(), Linear())
         sim = WellSimulator(system, **self.spec.wellsim_kwargs(system), n_cells=cfg.wellsim_cells,
                             h0=self.spec.level(system))
+        # the zone is at the bit, where the well's BHP is the pressure its size is set against
         self.rho, self.depth, self.q_max = sim.rho_pit, sim.d, sim.config.main_pump.q_max
-        if cfg.zone_depth_m is not None:
-            self.depth = cfg.zone_depth_m
         if cfg.lag_s is not None:
             self.tau = cfg.lag_s
         elif derive.is_thesis_hydraulics(self.spec, system):
