@@ -263,7 +263,8 @@ def summary_items(metrics, systems, event):
                  f"{e['event']['dh_est_m'] - e['clean']['dh_est_m']:+.2f} m estimated, ρ_a "
                  f"{e['event']['drho_est_kgm3'] - e['clean']['drho_est_kgm3']:+.2f} kg/m³ estimated against "
                  f"{e['event']['drho_true_kgm3'] - e['clean']['drho_true_kgm3']:+.2f} true; largest BHP error "
-                 f"{e['event']['bhp_err_max_after_bar']:.2f} bar" for s, e in est]
+                 f"{e['event']['bhp_err_max_after_bar']:.2f} bar, inside ±2σ "
+                 f"{100 * e['event']['bhp_coverage_2sigma_after']:.0f} % of the time" for s, e in est]
         miss = max(abs((e["event"]["dh_est_m"] - e["clean"]["dh_est_m"])
                        - (e["event"]["dh_true_m"] - e["clean"]["dh_true_m"])) for _, e in est)
         items.append(item(
@@ -341,14 +342,18 @@ def estimator_text(metrics, systems, event):
         ev, cl = e["event"], e["clean"]
         share = ev["dh_est_m"] - cl["dh_est_m"]
         true = ev["dh_true_m"] - cl["dh_true_m"]
-        took = f" ({100 * share / true:.0f} % of it)" if abs(true) > 1e-6 else ""
+        ratio = share / true if abs(true) > 1e-6 else float("nan")
+        took = ("" if not np.isfinite(ratio) else " (the other way)" if ratio < 0.0 else
+                f" ({ratio:.0f} times as far)" if ratio >= 3.0 else f" ({100 * ratio:.0f} % of it)")
         parts.append(f"In {s.upper()} the {w['noun']} moves the level {true:+.2f} m against the event-free twin; the "
                      f"estimator's level moves {share:+.2f} m{took} and its density "
                      f"{ev['drho_est_kgm3'] - cl['drho_est_kgm3']:+.2f} "
                      f"kg/m³, while the true mean density moves {ev['drho_true_kgm3'] - cl['drho_true_kgm3']:+.2f} kg/m³. "
-                     f"The BHP estimate stays within {ev['bhp_err_max_after_bar']:.2f} bar of the truth "
-                     f"(±2σ holds {100 * ev['bhp_coverage_2sigma_after']:.0f} % of the time), because the BHP packets keep "
-                     f"correcting it.")
+                     f"Its largest BHP error after the event is {ev['bhp_err_max_after_bar']:.2f} bar (without the "
+                     f"event {cl['bhp_err_max_after_bar']:.2f} bar), and the true BHP is inside its ±2σ "
+                     f"{100 * ev['bhp_coverage_2sigma_after']:.0f} % of the time (without the event "
+                     f"{100 * cl['bhp_coverage_2sigma_after']:.0f} %).")
     return (f"The estimator of chapter 7 has no {w['fluid']} in its model: given p_out and BHP, it can explain a "
             f"level that moves against the pumps as a level change or as a density change. "
-            + " ".join(parts) + " Its BHP is what the earlier chapters' robustness claims rest on.")
+            + " ".join(parts) + " The earlier chapters' claims of a BHP estimate whose ±2σ holds rest on runs "
+            "without an event; the numbers above say how far they carry through one.")
