@@ -52,6 +52,29 @@ def assert_jacobian(J, J_fd, tol, rtol=1e-7):
     assert not bad.any(), f"Jacobian mismatch at {np.argwhere(bad).tolist()}:\nanalytic\n{J}\nfinite diff\n{J_fd}"
 
 
+def assert_banded_jacobian(hyd, x, args, rtol=2e-3):
+    """The well's banded Jacobian (LAPACK storage, kl = ku = 1) equals the central differences of its residual.
+
+    ``hyd._residual_jacobian(x, *args)``; column by column with ``rtol`` and an absolute floor of 1e-6 of the
+    column's largest entry (the friction's weak density slope is left out of the Jacobian).
+    """
+    R, ab, s = hyd._residual_jacobian(x, *args)
+    N = hyd.N
+    J = np.zeros((N, N))
+    for j in range(N):
+        for i in range(max(0, j - 1), min(N, j + 2)):
+            J[i, j] = ab[2 + i - j, j]
+    for j in range(N):
+        dx = 1e-6 * max(abs(x[j]), 1.0)
+        xp, xm = x.copy(), x.copy()
+        xp[j] += dx
+        xm[j] -= dx
+        col = (hyd._residual_jacobian(xp, *args)[0] - hyd._residual_jacobian(xm, *args)[0]) / (2 * dx)
+        bad = ~np.isclose(J[:, j], col, rtol=rtol, atol=1e-6 * np.max(np.abs(col)) + 1e-9)
+        assert not bad.any(), (j, np.flatnonzero(bad), J[bad, j], col[bad])
+    return s
+
+
 def rel_err_vec(a, b, ref=None):
     """max_i |a_i - b_i| / ref_i, with ref_i = |b_i| unless given (for entries that may be 0)."""
     a, b = np.asarray(a, float), np.asarray(b, float)

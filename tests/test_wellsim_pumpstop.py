@@ -20,6 +20,8 @@ from mpdlib.plant.wellsim import Mud, WellSimConfig, WellSimulator
 from mpdlib.plant.wellsim.stringend import P_VAPOUR, StringEnd
 from mpdlib.units import lpm_to_m3s
 
+from conftest import assert_banded_jacobian
+
 Q = lpm_to_m3s(1000.0)
 
 
@@ -135,20 +137,8 @@ def test_semismooth_jacobian_against_finite_differences(valve, h0):
     x[3:2 * P + 2:2] *= 1.01                     # off the solution, all faces slipping
     Cp, Cm = hyd.thresholds()
     args = (sim.m, sim.w, sim.M, 1.0, sim.rho_pit * 0.5 * Q, 0.0, sim.rho_pit * 0.55 * Q, (sim.y, sim.w_t), Cp, Cm)
-    R, ab, s = hyd._residual_jacobian(x, *args)
+    s = assert_banded_jacobian(hyd, x, args)
     assert np.all(s == 1.0)
-    N = hyd.N
-    J = np.zeros((N, N))
-    for j in range(N):
-        for i in range(max(0, j - 1), min(N, j + 2)):
-            J[i, j] = ab[2 + i - j, j]
-    for j in range(N):
-        dx = 1e-6 * max(abs(x[j]), 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[j] += dx
-        xm[j] -= dx
-        col = (hyd._residual_jacobian(xp, *args)[0] - hyd._residual_jacobian(xm, *args)[0]) / (2 * dx)
-        assert np.allclose(J[:, j], col, rtol=2e-3, atol=1e-6 * np.max(np.abs(col)) + 1e-9), j
 
 
 def test_nozzle_loss_converges_with_the_grid():

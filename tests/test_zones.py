@@ -8,6 +8,8 @@ from mpdlib.plant.wellsim.simulator import WellSimulator
 from mpdlib.plant.wellsim.zones import InfluxZone, LossZone, zones_from_edge
 from mpdlib.units import lpm_to_m3s
 
+from conftest import assert_banded_jacobian
+
 Q = lpm_to_m3s(1300.0)
 PI = lpm_to_m3s(20.0) / 1e5          # 20 l/min per bar
 
@@ -101,21 +103,7 @@ def test_jacobian_with_zones_and_influx_against_finite_differences():
     Cp, Cm = hyd.thresholds()
     args = (sim.m, sim.w, sim.M, 1.0, sim.rho_pit * q, 0.0, sim.rho_pit * q, (sim.y, sim.w_t), Cp, Cm, None,
             (X, Xu, sim.t + 1.0))
-    R, ab, s = hyd._residual_jacobian(x, *args)
-    N = hyd.N
-    J = np.zeros((N, N))
-    for j in range(N):
-        for i in range(max(0, j - 1), min(N, j + 2)):
-            J[i, j] = ab[2 + i - j, j]
-    for j in range(N):
-        dx = 1e-6 * max(abs(x[j]), 1.0)
-        xp, xm = x.copy(), x.copy()
-        xp[j] += dx
-        xm[j] -= dx
-        col = (hyd._residual_jacobian(xp, *args)[0] - hyd._residual_jacobian(xm, *args)[0]) / (2 * dx)
-        assert np.allclose(J[:, j], col, rtol=2e-3, atol=1e-6 * np.max(np.abs(col)) + 1e-9), \
-            (j, np.flatnonzero(~np.isclose(J[:, j], col, rtol=2e-3)), J[:, j][~np.isclose(J[:, j], col, rtol=2e-3)],
-             col[~np.isclose(J[:, j], col, rtol=2e-3)])
+    assert_banded_jacobian(hyd, x, args)
 
 
 @pytest.mark.parametrize("make, match", [

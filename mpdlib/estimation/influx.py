@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
+from mpdlib.units import lpm_to_m3s
 from mpdlib.validate import check_positive, check_real
 
 
@@ -113,7 +114,7 @@ class VolumeBalanceFilter:
         Initial std of the level, m.
     """
 
-    Q_REF = 1000.0 / 60000.0
+    Q_REF = lpm_to_m3s(1000.0)
     """``Δq_ref`` of :attr:`DetectorTuning.lag_error`, m^3/s (1000 l/min)."""
 
     def __init__(self, model, rho_riser, tau, dt, sigma_pout, h0, q0, tuning=None, inflow=True, h_std=1.0):
@@ -141,13 +142,6 @@ class VolumeBalanceFilter:
         self.q_last = float(q0)
         h0 = np.atleast_1d(np.asarray(h0, dtype=float))
         self.x = np.vstack([h0, np.full(h0.shape, float(q0)), np.zeros(h0.shape)])   # (3, R)
-        self.volume = np.zeros(h0.shape)
-        """The volume the pumps do not explain since the start, m^3 (R,): ``dt q_x`` of each prediction plus
-        ``A`` times each correction of the level. Its change between two steps is the estimated inflow volume."""
-
-    @property
-    def n_runs(self):
-        return self.x.shape[1]
 
     def _u(self, q_in, q_out, q_fill):
         """Input ``[q_in, q_fill - q_out]``; eq. 3.2 / 3.5 checks the fill pump (none in AGR)."""
@@ -161,7 +155,6 @@ class VolumeBalanceFilter:
         self.kf.Q[1, 1] += self.tuning.lag_error ** 2 * self.Q_REF * abs(float(q_in) - self.q_last)
         self.q_last = float(q_in)
         self.kf.predict(u=u)
-        self.volume = self.volume + self.dt * self.x[2]
         self.x = self.kf.F @ self.x + (self.kf.B @ u)[:, None]
 
     def update(self, p_out):
@@ -175,7 +168,6 @@ class VolumeBalanceFilter:
             return np.full(nu.shape, np.nan)
         K = (kf.P @ kf.H.T)[:, 0] / S
         self.x[:, ok] += K[:, None] * nu[ok]
-        self.volume[ok] += self.model.well.A * K[0] * nu[ok]
         kf.update(np.array([[float(z[ok][0])]]))    # the covariance (the state of kf is not used)
         return nu / np.sqrt(S)
 

@@ -292,13 +292,14 @@ def run_system(cfg, system, progress=None):
     say(f"{system}: kick-free cycle")
     free_tab = ks.kickfree_table(system)
     free = sr.record(free_tab)
-    calib = sr.detect(free, seeds_of(cfg, 1, cfg.calibration_seeds))
-    valid = sr.detect(free, seeds_of(cfg, 2, cfg.validation_seeds))
+    # one pass for both sets (the gain is the same for every seed), split by columns
+    g = sr.detect(free, seeds_of(cfg, 1, cfg.calibration_seeds) + seeds_of(cfg, 2, cfg.validation_seeds))[side]
+    g_cal, g_val = g[:, :cfg.calibration_seeds], g[:, cfg.calibration_seeds:]
     counted = (free_tab[-1][0] - STARTUP_S) / 3600.0
     h_cal, h_val = counted * cfg.calibration_seeds, counted * cfg.validation_seeds
     start = int(STARTUP_S)
-    H, counts_cal, tail = calibrate(calib[side], h_cal, cfg.fa_per_day, start=start)
-    counts_val = alarm_count(valid[side], THRESHOLDS, start)
+    H, counts_cal, tail = calibrate(g_cal, h_cal, cfg.fa_per_day, start=start)
+    counts_val = alarm_count(g_val, THRESHOLDS, start)
     scenarios = []
     for timing in ks.TIMINGS[cfg.event]:
         sizes = cfg.sizes(timing)
@@ -314,7 +315,7 @@ def run_system(cfg, system, progress=None):
     for s in scenarios:
         s["rows"] = evaluate(s["rec"], s["det"], cfg.event, H, cfg.v_miss_m3)
     roc = roc_curve(scenarios, cfg, counts_val, h_val)
-    return {"sr": sr, "free": free, "calib": calib, "valid": valid, "threshold": H, "side": side, "tail": tail,
+    return {"sr": sr, "free": free, "threshold": H, "side": side, "tail": tail,
             "hours_calibration": h_cal, "hours_validation": h_val, "counts_calibration": counts_cal,
             "counts_validation": counts_val, "scenarios": scenarios, "roc": roc}
 

@@ -49,6 +49,14 @@ _P_MAX = 2.0e8     # Pa (2000 bar): the pressures a zone may be given
 _INDEX_MAX = 1e-6  # m^3/s per Pa: 360 m^3/h per bar, far above any liquid reservoir
 
 
+def _check_zone(zone, pressure, index):
+    """The fields every zone has: depth, its threshold pressure, its index and its opening time."""
+    check_real("depth", zone.depth, lo=0.0, lo_open=True, unit="m")
+    check_real(pressure, getattr(zone, pressure), lo=0.0, hi=_P_MAX, lo_open=True, unit="Pa")
+    check_real(index, getattr(zone, index), lo=0.0, hi=_INDEX_MAX, unit="m^3/s per Pa")
+    check_real("t_open", zone.t_open, lo=0.0, unit="s")
+
+
 @dataclass(frozen=True)
 class InfluxZone:
     """A reservoir zone: liquid flows in while the well pressure there is below ``p_res``.
@@ -74,11 +82,8 @@ class InfluxZone:
     t_open: float = 0.0
 
     def __post_init__(self):
-        check_real("depth", self.depth, lo=0.0, lo_open=True, unit="m")
-        check_real("p_res", self.p_res, lo=0.0, hi=_P_MAX, lo_open=True, unit="Pa")
-        check_real("pi", self.pi, lo=0.0, hi=_INDEX_MAX, unit="m^3/s per Pa")
+        _check_zone(self, "p_res", "pi")
         check_real("rho", self.rho, lo=500.0, hi=2500.0, unit="kg/m^3")
-        check_real("t_open", self.t_open, lo=0.0, unit="s")
 
 
 @dataclass(frozen=True)
@@ -103,10 +108,7 @@ class LossZone:
     t_open: float = 0.0
 
     def __post_init__(self):
-        check_real("depth", self.depth, lo=0.0, lo_open=True, unit="m")
-        check_real("p_frac", self.p_frac, lo=0.0, hi=_P_MAX, lo_open=True, unit="Pa")
-        check_real("ii", self.ii, lo=0.0, hi=_INDEX_MAX, unit="m^3/s per Pa")
-        check_real("t_open", self.t_open, lo=0.0, unit="s")
+        _check_zone(self, "p_frac", "ii")
 
 
 def check_zones(zones):
